@@ -1,0 +1,36 @@
+"""Discrete dynamic movement primitives: canonical and transformation systems, forcing terms, fits."""
+
+from hdmpjax.dmp.canonical import alpha_for_final_phase, phase
+from hdmpjax.dmp.fit import (
+    DMPTask,
+    MLPDMP,
+    RBFDMP,
+    fit_mlp,
+    fit_rbf,
+    forcing_target,
+    phases,
+    rmse,
+    rollout_task,
+    task_from_positions,
+)
+from hdmpjax.dmp.transformation import FORMULATIONS, DMPState, DMPSystem, rollout, step
+
+__all__ = [
+    "FORMULATIONS",
+    "DMPState",
+    "DMPSystem",
+    "DMPTask",
+    "MLPDMP",
+    "RBFDMP",
+    "alpha_for_final_phase",
+    "fit_mlp",
+    "fit_rbf",
+    "forcing_target",
+    "phase",
+    "phases",
+    "rmse",
+    "rollout",
+    "rollout_task",
+    "step",
+    "task_from_positions",
+]

@@ -1,0 +1,153 @@
+"""Fitting a DMP to a demonstration: forcing targets (paper eq. 4) and two regressors.
+
+    f_target(s) = (tau dv/dt - K (g - x) + D v) / (g - x0),   v = tau dx/dt,  x0 = x(0), g = x(T)  (4)
+
+Derivatives are the finite differences that the semi-implicit Euler integrator of
+``transformation.step`` inverts exactly: backward velocities ``xd_n = (x_n - x_{n-1}) / dt`` and
+accelerations ``(xd_{n+1} - xd_n) / dt``. Target ``n`` belongs to the phase ``s_n`` of the step
+``n -> n+1``: evaluating it one step ahead (a known library bug) costs about 10x in accuracy.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from flax import struct
+from jax import Array
+
+from hdmpjax.dmp import canonical, forcing, transformation
+from hdmpjax.dmp.transformation import DMPSystem
+from hdmpjax.rl.networks import Actor, init_actor
+
+
+@struct.dataclass
+class DMPTask:
+    """Where a DMP starts and ends, and how long it lasts (fitted from a demonstration)."""
+
+    x0: Array  # (D,) start
+    g: Array  # (D,) goal
+    tau: Array  # () duration in seconds
+    scaled: Array  # (D,) bool, dimensions that take the (g - x0) scale
+    xd0: Array  # (D,) initial velocity dx/dt
+
+
+def task_from_positions(
+    positions: Array, dt: float, min_amplitude: float = 0.01, xd0: Array | None = None
+) -> DMPTask:
+    """The DMP task of a (T, D) trajectory: ``x0 = x(0)``, ``g = x(T)``, ``tau = (T - 1) dt``."""
+    positions = jnp.asarray(positions)
+    x0, g = positions[0], positions[-1]
+    return DMPTask(
+        x0=x0,
+        g=g,
+        tau=jnp.asarray((positions.shape[0] - 1) * dt, positions.dtype),
+        scaled=jnp.abs(g - x0) >= min_amplitude,
+        xd0=jnp.zeros_like(x0) if xd0 is None else jnp.asarray(xd0),
+    )
+
+
+def phases(system: DMPSystem, task: DMPTask, num_steps: int, dt: float) -> Array:
+    """Phases ``s_n`` of steps ``n = 0 .. num_steps - 1`` (closed form of eq. 3)."""
+    return canonical.phase(jnp.arange(num_steps) * dt, task.tau, system.alpha)
+
+
+def forcing_target(system: DMPSystem, task: DMPTask, positions: Array, dt: float) -> Array:
+    """Eq. 4 for each step of a (T, D) trajectory; returns (T - 1, D) targets at ``phases``."""
+    x = jnp.asarray(positions)
+    xd = jnp.concatenate([task.xd0[None], jnp.diff(x, axis=0) / dt], axis=0)  # (T, D)
+    xdd = jnp.diff(xd, axis=0) / dt  # (T - 1, D)
+    x, xd = x[:-1], xd[:-1]
+    tau = task.tau
+    s = phases(system, task, x.shape[0], dt)[:, None]
+    spring = system.K * (task.g[None] - x) - system.D * tau * xd
+    if system.formulation == "pastor":
+        spring = spring - system.K * (task.g - task.x0)[None] * s
+    scale = transformation.forcing_scale(system, task.x0, task.g, task.scaled)
+    return (tau**2 * xdd - spring) / scale[None]
+
+
+def rollout_task(system: DMPSystem, task: DMPTask, forcing_fn, num_steps: int, dt: float) -> Array:
+    """Integrates ``forcing_fn`` over the task; returns (num_steps + 1, D) positions."""
+    return transformation.rollout(
+        system, forcing_fn, task.x0, task.g, task.tau, task.scaled, num_steps, dt, task.xd0
+    )
+
+
+@struct.dataclass
+class RBFDMP:
+    """A DMP whose forcing term is a weighted normalised-RBF sum."""
+
+    task: DMPTask
+    basis: forcing.RBFBasis
+    weights: Array  # (D, N)
+
+    def forcing(self, s: Array) -> Array:
+        return forcing.rbf_forcing(self.basis, self.weights, s)
+
+
+def fit_rbf(
+    system: DMPSystem, positions: Array, dt: float, num_basis: int = 50, ridge: float = 1e-8
+) -> RBFDMP:
+    """Least-squares RBF weights for a (T, D) demonstration (ridge-regularised normal equations)."""
+    task = task_from_positions(positions, dt)
+    target = forcing_target(system, task, positions, dt)  # (T - 1, D)
+    basis = forcing.make_basis(num_basis, system.alpha)
+    s = phases(system, task, target.shape[0], dt)
+    phi = jax.vmap(lambda si: forcing.features(basis, si))(s)  # (T - 1, N)
+    gram = phi.T @ phi + ridge * jnp.eye(num_basis)
+    weights = jnp.linalg.solve(gram, phi.T @ target).T
+    return RBFDMP(task=task, basis=basis, weights=weights)
+
+
+@struct.dataclass
+class MLPDMP:
+    """A DMP whose forcing term is the actor MLP of the phase (paper sec. III-A)."""
+
+    task: DMPTask
+    variables: dict
+
+    def forcing(self, s: Array) -> Array:
+        return Actor(action_dim=self.task.x0.shape[0]).apply(self.variables, s[None])
+
+
+def fit_mlp(
+    key: Array,
+    system: DMPSystem,
+    positions: Array,
+    dt: float,
+    num_iters: int = 20_000,
+    learning_rate: float = 1e-4,
+    eps: float = 1e-3,
+) -> tuple[MLPDMP, Array]:
+    """Fits the 3 x 32 ReLU actor MLP to ``f_target`` with Adam (paper: lr 1e-4, eps 1e-3).
+
+    The network output is an unbounded affine map of the last layer (mean + std of the
+    targets), never clipped to the demonstration's range. Returns the DMP and the loss curve.
+    """
+    task = task_from_positions(positions, dt)
+    target = forcing_target(system, task, positions, dt)
+    s = phases(system, task, target.shape[0], dt)[:, None]
+    variables = init_actor(key, Actor(action_dim=target.shape[1]), s, target)
+    actor = Actor(action_dim=target.shape[1])
+    params, constants = variables["params"], variables["constants"]
+    opt = optax.adam(learning_rate, eps=eps)
+
+    def loss_fn(p):
+        pred = actor.apply({"params": p, "constants": constants}, s)
+        return jnp.mean(jnp.sum((pred - target) ** 2, axis=-1))
+
+    def body(carry, _):
+        p, o = carry
+        loss, grads = jax.value_and_grad(loss_fn)(p)
+        updates, o = opt.update(grads, o, p)
+        return (optax.apply_updates(p, updates), o), loss
+
+    (params, _), losses = jax.lax.scan(body, (params, opt.init(params)), length=num_iters)
+    return MLPDMP(task=task, variables={"params": params, "constants": constants}), losses
+
+
+def rmse(a: Array, b: Array) -> float:
+    """Root-mean-square Euclidean distance between two (T, D) trajectories."""
+    return float(np.sqrt(np.mean(np.sum((np.asarray(a) - np.asarray(b)) ** 2, axis=-1))))

@@ -1,0 +1,137 @@
+"""Transformation system of a discrete DMP (paper eqs. 1-2) and its integration by ``lax.scan``.
+
+Paper (default), with ``v = tau * dx/dt``:
+
+    tau * dv/dt = K (g - x) - D v + (g - x0) f(s)          (1)
+    tau * dx/dt = v                                         (2)
+
+Also selectable:
+
+* ``"unscaled"``  tau dv/dt = K (g - x) - D v + f(s)                         (Ijspeert et al. 2013,
+  without the spatial scaling: the shape is kept in absolute units)
+* ``"pastor"``    tau dv/dt = K (g - x) - D v - K (g - x0) s + K f(s)        (Pastor et al. 2009)
+
+The paper's ``(g - x0)`` scaling degenerates when a coordinate's goal equals its start: the shape
+of that coordinate is multiplied by zero and a lift at equal heights vanishes. ``DMPSystem`` keeps a
+per-dimension mask ``scaled`` (set by the fit) and uses a unit scale where the demonstration's
+amplitude ``|g - x0|`` was below ``min_amplitude``.
+
+Integration is semi-implicit (symplectic) Euler with the forcing term taken at the phase of the
+step being integrated, ``s_n``:
+
+    v_{n+1} = v_n + dt / tau * (K (g - x_n) - D v_n + scale * f(s_n))
+    x_{n+1} = x_n + dt / tau * v_{n+1}
+
+``fit.forcing_target`` uses the matching finite differences, so a forcing term equal to the target
+reproduces the demonstration exactly (not to O(dt)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Literal
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+from jax import Array
+
+from hdmpjax.dmp import canonical
+
+Formulation = Literal["paper", "unscaled", "pastor"]
+FORMULATIONS: tuple[str, ...] = ("paper", "unscaled", "pastor")
+
+
+@struct.dataclass
+class DMPSystem:
+    """Constants of one D-dimensional DMP; every field is traceable except the formulation."""
+
+    K: float = 100.0
+    """Spring constant of eq. 1."""
+    D: float = 20.0
+    """Damping of eq. 1; critical damping is ``2 sqrt(K)``."""
+    alpha: float = 4.605170185988091
+    """Canonical decay of eq. 3 (phase 0.01 at ``t = tau``)."""
+    formulation: str = struct.field(pytree_node=False, default="paper")
+    """One of ``FORMULATIONS``."""
+
+
+@struct.dataclass
+class DMPState:
+    """Integrator state of one DMP."""
+
+    x: Array  # (D,) position
+    v: Array  # (D,) scaled velocity, v = tau * dx/dt
+    s: Array  # () phase, 1 -> 0
+
+
+def forcing_scale(system: DMPSystem, x0: Array, g: Array, scaled: Array) -> Array:
+    """Multiplier of ``f`` in eq. 1 for each dimension (``g - x0``, or 1 where not ``scaled``)."""
+    if system.formulation == "paper":
+        return jnp.where(scaled, g - x0, 1.0)
+    if system.formulation == "unscaled":
+        return jnp.ones_like(x0)
+    if system.formulation == "pastor":
+        return jnp.full_like(x0, system.K)
+    raise ValueError(f"unknown DMP formulation {system.formulation!r}; choose from {FORMULATIONS}")
+
+
+def acceleration(
+    system: DMPSystem, x0: Array, g: Array, scaled: Array, state: DMPState, f: Array
+) -> Array:
+    """Right-hand side of eq. 1, ``tau * dv/dt``."""
+    spring = system.K * (g - state.x) - system.D * state.v
+    extra = -system.K * (g - x0) * state.s if system.formulation == "pastor" else 0.0
+    return spring + extra + forcing_scale(system, x0, g, scaled) * f
+
+
+def step(
+    system: DMPSystem,
+    x0: Array,
+    g: Array,
+    tau: Array | float,
+    scaled: Array,
+    state: DMPState,
+    f: Array,
+    dt: float,
+) -> DMPState:
+    """One semi-implicit Euler step of eqs. 1-3 with the forcing value ``f = f(state.s)``."""
+    v = state.v + dt / tau * acceleration(system, x0, g, scaled, state, f)
+    x = state.x + dt / tau * v
+    s = canonical.phase_step(state.s, dt, tau, system.alpha)
+    return DMPState(x=x, v=v, s=s)
+
+
+def rollout(
+    system: DMPSystem,
+    forcing: Callable[[Array], Array],
+    x0: Array,
+    g: Array,
+    tau: Array | float,
+    scaled: Array,
+    num_steps: int,
+    dt: float,
+    xd0: Array | None = None,
+) -> Array:
+    """Integrates one DMP for ``num_steps`` steps from rest (or from velocity ``xd0``).
+
+    Args:
+      system: DMP constants.
+      forcing: ``f(s) -> (D,)``, e.g. ``forcing.rbf_forcing`` or a network, closed over its params.
+      x0: (D,) start; g: (D,) goal; tau: temporal scale (the movement's duration).
+      scaled: (D,) bool mask of the dimensions that take the ``(g - x0)`` scale.
+      num_steps: static number of steps; dt: step in seconds.
+      xd0: optional (D,) initial velocity dx/dt.
+
+    Returns:
+      (num_steps + 1, D) positions, the start included.
+    """
+    xd0 = jnp.zeros_like(x0) if xd0 is None else xd0
+    init = DMPState(x=x0, v=tau * xd0, s=jnp.ones((), x0.dtype))
+
+    def body(state: DMPState, _) -> tuple[DMPState, Array]:
+        nxt = step(system, x0, g, tau, scaled, state, forcing(state.s), dt)
+        return nxt, nxt.x
+
+    _, xs = jax.lax.scan(body, init, length=num_steps)
+    return jnp.concatenate([x0[None], xs], axis=0)

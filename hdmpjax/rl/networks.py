@@ -1,0 +1,93 @@
+"""Actor and critic networks (paper sec. IV): 3 hidden ReLU layers of 32 (actor) and 128 (critic).
+
+Both networks standardise their inputs with fixed constants, and the actor maps its last layer
+affinely to ``out_mean + out_std * y``. The constants live in a separate flax collection
+(``"constants"``) taken from the pre-training data, so optimisers see only ``"params"``. The affine
+map is not a bound: unlike the author's released code (tanh onto mean +- 1 std of the demo's
+forcing targets) the policy can leave the demonstration's range.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+
+class MLP(nn.Module):
+    """ReLU hidden layers and a linear output layer."""
+
+    hidden: Sequence[int]
+    out_dim: int
+
+    @nn.compact
+    def __call__(self, x: Array) -> Array:
+        for width in self.hidden:
+            x = nn.relu(nn.Dense(width)(x))
+        return nn.Dense(self.out_dim)(x)
+
+
+def _constant(module: nn.Module, name: str, init: float, size: int, ndim: int) -> Array:
+    """A fixed vector from the ``"constants"`` collection, shaped to broadcast over ``ndim``."""
+    value = module.variable("constants", name, lambda: jnp.full((size,), init)).value
+    return value.reshape((1,) * (ndim - 1) + (size,))
+
+
+class Actor(nn.Module):
+    """Deterministic policy ``a = out_mean + out_std * MLP((obs - in_mean) / in_std)``."""
+
+    action_dim: int
+    hidden: Sequence[int] = (32, 32, 32)
+
+    @nn.compact
+    def __call__(self, obs: Array) -> Array:
+        in_mean = _constant(self, "in_mean", 0.0, obs.shape[-1], obs.ndim)
+        in_std = _constant(self, "in_std", 1.0, obs.shape[-1], obs.ndim)
+        out_mean = _constant(self, "out_mean", 0.0, self.action_dim, obs.ndim)
+        out_std = _constant(self, "out_std", 1.0, self.action_dim, obs.ndim)
+        y = MLP(self.hidden, self.action_dim)((obs - in_mean) / in_std)
+        return out_mean + out_std * y
+
+
+class Critic(nn.Module):
+    """Action value ``Q(obs, action)`` of standardised inputs; returns shape ``obs.shape[:-1]``."""
+
+    hidden: Sequence[int] = (128, 128, 128)
+
+    @nn.compact
+    def __call__(self, obs: Array, action: Array) -> Array:
+        x = jnp.concatenate([obs, action], axis=-1)
+        in_mean = _constant(self, "in_mean", 0.0, x.shape[-1], x.ndim)
+        in_std = _constant(self, "in_std", 1.0, x.shape[-1], x.ndim)
+        return MLP(self.hidden, 1)((x - in_mean) / in_std)[..., 0]
+
+
+def _stats(x: Array, floor: float) -> tuple[Array, Array]:
+    x = x.reshape(-1, x.shape[-1])
+    return jnp.mean(x, axis=0), jnp.maximum(jnp.std(x, axis=0), floor)
+
+
+def init_actor(key: Array, actor: Actor, obs: Array, actions: Array, floor: float = 1e-2) -> dict:
+    """Initial actor variables with constants taken from example ``obs`` and ``actions``."""
+    variables = actor.init(key, obs[:1])
+    in_mean, in_std = _stats(obs, floor)
+    out_mean, out_std = _stats(actions, floor)
+    constants = dict(in_mean=in_mean, in_std=in_std, out_mean=out_mean, out_std=out_std)
+    return {"params": variables["params"], "constants": constants}
+
+
+def init_critic(
+    key: Array, critic: Critic, obs: Array, actions: Array, floor: float = 1e-2
+) -> dict:
+    """Initial critic variables standardising ``concat(obs, action)`` by example data."""
+    variables = critic.init(key, obs[:1], actions[:1])
+    in_mean, in_std = _stats(jnp.concatenate([obs, actions], axis=-1), floor)
+    return {"params": variables["params"], "constants": dict(in_mean=in_mean, in_std=in_std)}
+
+
+def count_params(variables: dict) -> int:
+    """Number of trainable parameters."""
+    return sum(x.size for x in jax.tree_util.tree_leaves(variables["params"]))

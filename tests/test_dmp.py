@@ -1,0 +1,176 @@
+"""DMP integration and fitting: oracles, properties and reproduction bounds."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hdmpjax import dmp
+from hdmpjax.dmp import fit, transformation
+
+DT = 1.0 / 125.0
+
+
+def detour_demo(num: int = 201) -> np.ndarray:
+    """A 1.6 s, 125 Hz, 3-D reach with a sideways and upward detour, at rest at both ends."""
+    u = np.linspace(0.0, 1.0, num)
+    mj = 10 * u**3 - 15 * u**4 + 6 * u**5
+    bump = np.sin(np.pi * mj)
+    return np.stack([0.2 * mj, 0.1 * mj + 0.1 * bump, 0.05 * mj + 0.08 * bump**2], -1)
+
+
+def numpy_rollout(K, D, alpha, formulation, x0, g, tau, f_of_s, n, dt):
+    """A plain loop over eqs. 1-3 (semi-implicit Euler, forcing at the current phase)."""
+    x, v, s = x0.copy(), np.zeros_like(x0), 1.0
+    out = [x.copy()]
+    for _ in range(n):
+        f = f_of_s(s)
+        if formulation == "paper":
+            a = K * (g - x) - D * v + (g - x0) * f
+        elif formulation == "unscaled":
+            a = K * (g - x) - D * v + f
+        else:
+            a = K * (g - x) - D * v - K * (g - x0) * s + K * f
+        v = v + dt / tau * a
+        x = x + dt / tau * v
+        s = s * np.exp(-alpha * dt / tau)
+        out.append(x.copy())
+    return np.array(out)
+
+
+@pytest.mark.parametrize("formulation", transformation.FORMULATIONS)
+def test_scan_matches_numpy_loop(formulation):
+    system = dmp.DMPSystem(formulation=formulation)
+    x0, g = np.array([0.0, 0.1, -0.2]), np.array([0.3, -0.1, 0.05])
+    w = np.array([1.0, -2.0, 3.0])
+
+    def f_np(s):
+        return w * np.sin(3.0 * s) * s
+
+    got = dmp.rollout(
+        system,
+        lambda s: jnp.asarray(w) * jnp.sin(3.0 * s) * s,
+        jnp.asarray(x0),
+        jnp.asarray(g),
+        1.2,
+        jnp.ones(3, bool),
+        150,
+        DT,
+    )
+    want = numpy_rollout(system.K, system.D, system.alpha, formulation, x0, g, 1.2, f_np, 150, DT)
+    np.testing.assert_allclose(np.asarray(got), want, atol=2e-6)
+
+
+def test_zero_forcing_converges_to_goal():
+    x0, g = jnp.array([0.0, 0.5]), jnp.array([1.0, -0.5])
+    xs = dmp.rollout(
+        dmp.DMPSystem(), lambda s: jnp.zeros(2), x0, g, 1.0, jnp.ones(2, bool), 500, 0.01
+    )
+    np.testing.assert_allclose(np.asarray(xs[-1]), np.asarray(g), atol=1e-4)
+
+
+def test_tau_two_is_time_stretched_tau_one():
+    system = dmp.DMPSystem()
+    x0, g = jnp.zeros(3), jnp.array([0.2, 0.1, -0.1])
+    fn = lambda s: jnp.array([30.0, -20.0, 10.0]) * jnp.sin(6.0 * s)  # noqa: E731
+    fast = dmp.rollout(system, fn, x0, g, 1.0, jnp.ones(3, bool), 1000, 0.001)
+    slow = dmp.rollout(system, fn, x0, g, 2.0, jnp.ones(3, bool), 2000, 0.001)
+    np.testing.assert_allclose(
+        np.asarray(slow[::2]), np.asarray(fast), atol=5e-4
+    )  # O(dt) Euler gap
+    assert float(jnp.max(jnp.abs(slow[500] - fast[500]))) > 1e-2  # not trivially equal
+
+
+def test_forcing_is_taken_at_the_phase_of_the_integrated_step():
+    """Tabulated eq. 4 targets reproduce the demo exactly; shifted one step ahead they do not."""
+    system = dmp.DMPSystem()
+    demo = jnp.asarray(detour_demo())
+    task = fit.task_from_positions(demo, DT)
+    target = fit.forcing_target(system, task, demo, DT)
+
+    def run(fs):
+        def body(state, f):
+            nxt = transformation.step(system, task.x0, task.g, task.tau, task.scaled, state, f, DT)
+            return nxt, nxt.x
+
+        init = dmp.DMPState(x=task.x0, v=jnp.zeros(3), s=jnp.ones(()))
+        return jnp.concatenate([task.x0[None], jax.lax.scan(body, init, fs)[1]])
+
+    exact = fit.rmse(run(target), demo)
+    ahead = fit.rmse(run(jnp.concatenate([target[1:], target[-1:]])), demo)
+    assert exact < 1e-5
+    assert ahead > 10 * max(exact, 1e-5)
+
+
+@pytest.mark.parametrize("formulation", transformation.FORMULATIONS)
+def test_rbf_fit_reproduces_detour_demo_within_1mm(formulation):
+    system = dmp.DMPSystem(formulation=formulation)
+    demo = detour_demo()
+    rbf = dmp.fit_rbf(system, demo, DT, num_basis=50)
+    ys = dmp.rollout_task(system, rbf.task, rbf.forcing, demo.shape[0] - 1, DT)
+    assert dmp.rmse(ys, demo) <= 1e-3
+
+
+def test_mlp_fit_reproduces_detour_demo_within_1mm():
+    """The paper's network fit (3 x 32 ReLU, Adam lr 1e-4, eps 1e-3); measured 0.02 mm."""
+    system = dmp.DMPSystem()
+    demo = detour_demo()
+    net, losses = jax.jit(lambda k: dmp.fit_mlp(k, system, demo, DT))(jax.random.PRNGKey(0))
+    ys = dmp.rollout_task(system, net.task, net.forcing, demo.shape[0] - 1, DT)
+    assert float(losses[-1]) < 1e-2 * float(losses[0])
+    assert dmp.rmse(ys, demo) <= 1e-3
+
+
+def test_equal_height_dimension_keeps_its_shape_under_paper_scaling():
+    """z starts and ends at 5 cm with a 10 cm lift between: (g - x0) = 0 must not erase it."""
+    u = np.linspace(0.0, 1.0, 151)
+    mj = 10 * u**3 - 15 * u**4 + 6 * u**5
+    demo = np.stack([0.2 * mj, np.zeros_like(u), 0.05 + 0.1 * np.sin(np.pi * mj)], -1)
+    system = dmp.DMPSystem(formulation="paper")
+    rbf = dmp.fit_rbf(system, demo, DT)
+    assert not bool(rbf.task.scaled[2]) and bool(rbf.task.scaled[0])
+    ys = dmp.rollout_task(system, rbf.task, rbf.forcing, 150, DT)
+    assert dmp.rmse(ys, demo) <= 1e-3
+    moved = rbf.task.replace(g=rbf.task.g + jnp.array([0.1, 0.0, 0.0]))
+    ys = dmp.rollout_task(system, moved, rbf.forcing, 150, DT)
+    assert float(jnp.max(ys[:, 2])) > 0.14  # the lift survives a changed goal
+
+
+def test_changed_goal_is_reached_and_shape_scales():
+    system = dmp.DMPSystem()
+    demo = detour_demo()
+    rbf = dmp.fit_rbf(system, demo, DT)
+    new_goal = rbf.task.g + jnp.array([0.05, -0.05, 0.1])
+    ys = dmp.rollout_task(system, rbf.task.replace(g=new_goal), rbf.forcing, 200, DT)
+    np.testing.assert_allclose(np.asarray(ys[-1]), np.asarray(new_goal), atol=2e-3)
+    assert dmp.rmse(ys, demo) > 0.02
+
+
+def test_vmap_over_goals_equals_loop():
+    system = dmp.DMPSystem()
+    demo = detour_demo()
+    rbf = dmp.fit_rbf(system, demo, DT)
+    goals = rbf.task.g[None] + 0.05 * jax.random.normal(jax.random.PRNGKey(1), (4, 3))
+    one = lambda g: dmp.rollout_task(system, rbf.task.replace(g=g), rbf.forcing, 200, DT)  # noqa: E731
+    batched = jax.vmap(one)(goals)
+    looped = jnp.stack([one(g) for g in goals])
+    np.testing.assert_allclose(np.asarray(batched), np.asarray(looped), atol=1e-6)
+
+
+def test_rollout_gradient_matches_finite_differences():
+    system = dmp.DMPSystem()
+    demo = detour_demo(101)
+    rbf = dmp.fit_rbf(system, demo, DT, num_basis=10)
+
+    def loss(weights):
+        ys = dmp.rollout_task(
+            system, rbf.task, lambda s: rbf.replace(weights=weights).forcing(s), 100, DT
+        )
+        return jnp.sum(ys[60] ** 2)
+
+    w = rbf.weights.astype(jnp.float32)
+    grad = jax.grad(loss)(w)
+    direction = jax.random.normal(jax.random.PRNGKey(2), w.shape)
+    h = 1e-2
+    fd = (loss(w + h * direction) - loss(w - h * direction)) / (2 * h)
+    np.testing.assert_allclose(float(jnp.sum(grad * direction)), float(fd), rtol=2e-2)
