@@ -1,10 +1,10 @@
-"""Discrete dynamic movement primitives: canonical and transformation systems, forcing terms, fits."""
+"""Discrete dynamic movement primitives: canonical and transformation systems, fits."""
 
 from hdmpjax.dmp.canonical import alpha_for_final_phase, phase
 from hdmpjax.dmp.fit import (
-    DMPTask,
     MLPDMP,
     RBFDMP,
+    DMPTask,
     fit_mlp,
     fit_rbf,
     forcing_target,

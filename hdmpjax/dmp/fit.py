@@ -1,6 +1,6 @@
 """Fitting a DMP to a demonstration: forcing targets (paper eq. 4) and two regressors.
 
-    f_target(s) = (tau dv/dt - K (g - x) + D v) / (g - x0),   v = tau dx/dt,  x0 = x(0), g = x(T)  (4)
+    f_target(s) = (tau dv/dt - K (g - x) + D v) / (g - x0),  v = tau dx/dt, x0 = x(0), g = x(T)
 
 Derivatives are the finite differences that the semi-implicit Euler integrator of
 ``transformation.step`` inverts exactly: backward velocities ``xd_n = (x_n - x_{n-1}) / dt`` and
