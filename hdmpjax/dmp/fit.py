@@ -13,13 +13,13 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 from flax import struct
 from jax import Array
 
 from hdmpjax.dmp import canonical, forcing, transformation
 from hdmpjax.dmp.transformation import DMPSystem
-from hdmpjax.rl.networks import Actor, init_actor
+from hdmpjax.rl.networks import Actor
+from hdmpjax.rl.regression import fit_actor
 
 
 @struct.dataclass
@@ -129,23 +129,9 @@ def fit_mlp(
     task = task_from_positions(positions, dt)
     target = forcing_target(system, task, positions, dt)
     s = phases(system, task, target.shape[0], dt)[:, None]
-    variables = init_actor(key, Actor(action_dim=target.shape[1]), s, target)
     actor = Actor(action_dim=target.shape[1])
-    params, constants = variables["params"], variables["constants"]
-    opt = optax.adam(learning_rate, eps=eps)
-
-    def loss_fn(p):
-        pred = actor.apply({"params": p, "constants": constants}, s)
-        return jnp.mean(jnp.sum((pred - target) ** 2, axis=-1))
-
-    def body(carry, _):
-        p, o = carry
-        loss, grads = jax.value_and_grad(loss_fn)(p)
-        updates, o = opt.update(grads, o, p)
-        return (optax.apply_updates(p, updates), o), loss
-
-    (params, _), losses = jax.lax.scan(body, (params, opt.init(params)), length=num_iters)
-    return MLPDMP(task=task, variables={"params": params, "constants": constants}), losses
+    variables, losses = fit_actor(key, actor, s, target, num_iters, learning_rate, eps)
+    return MLPDMP(task=task, variables=variables), losses
 
 
 def rmse(a: Array, b: Array) -> float:

@@ -1,0 +1,26 @@
+PY ?= python
+EXP ?= viapoint
+SET ?=
+
+.PHONY: install lint fmt test test-all bench train
+
+install:
+	$(PY) -m pip install -e ".[dev]"
+
+lint:
+	ruff check . && ruff format --check .
+
+fmt:
+	ruff format . && ruff check --fix .
+
+test:
+	JAX_PLATFORMS=cpu $(PY) -m pytest -q -m "not slow and not gpu" tests
+
+test-all:
+	$(PY) -m pytest -q tests
+
+bench:
+	$(PY) experiments/benchmark.py --out runs/bench.json
+
+train:
+	$(PY) experiments/train.py $(EXP) $(SET)

@@ -1,0 +1,70 @@
+"""Figures from a run directory (reads files only; no JAX). ``python experiments/plot.py RUN``."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def plot_viapoint(run: Path) -> list[Path]:
+    """Fig. 3: demonstration, HRL and flat trajectories and the via-points; learning curves."""
+    data = np.load(run / "trajectories.npz")
+    summary = json.loads((run / "summary.json").read_text())
+    fig = plt.figure(figsize=(11, 4.5))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    ax.plot(*data["demo"].T, "k-", lw=2, label="demonstration")
+    for name, style in (("hrl", "tab:blue"), ("flat", "tab:red")):
+        for i, traj in enumerate(data[name]):
+            ax.plot(
+                *traj.T, color=style, alpha=0.7, lw=1, label=f"{name.upper()}" if i == 0 else None
+            )
+    for p in summary["via_points"]:
+        ax.scatter(*p, color="tab:green", s=60, marker="o")
+    ax.scatter(*data["demo"][-1], color="k", s=60, marker="x")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title("Via-point task (Fig. 3)")
+    ax2 = fig.add_subplot(1, 2, 2)
+    rows = list(csv.DictReader((run / "metrics.csv").open()))
+    for name, colour in (("hrl", "tab:blue"), ("flat", "tab:red")):
+        for key, ls in (("via1_dist", "-"), ("via2_dist", "--")):
+            its = sorted({int(r["iteration"]) for r in rows if r["agent"] == name})
+            mean = [
+                np.mean(
+                    [float(r[key]) for r in rows if r["agent"] == name and int(r["iteration"]) == i]
+                )
+                for i in its
+            ]
+            ax2.plot(its, mean, ls, color=colour, label=f"{name.upper()} {key.split('_')[0]}")
+    ax2.axhline(0.01, color="gray", lw=0.8, ls=":")
+    ax2.set_yscale("log")
+    ax2.set_xlabel("iteration")
+    ax2.set_ylabel("distance at the via-point's step [m] (mean over seeds)")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    out = run / "fig3_viapoint.png"
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return [out]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("run", type=Path)
+    args = parser.parse_args()
+    for path in plot_viapoint(args.run):
+        print(path)
+
+
+if __name__ == "__main__":
+    main()

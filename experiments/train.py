@@ -1,0 +1,58 @@
+"""``python experiments/train.py EXP [--set key=value ...] [--out DIR]``: run an experiment.
+
+EXP names a module ``experiments/EXP.py`` whose ``config()`` returns the experiment's config.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+RUNNERS = {"viapoint": "run_viapoint"}
+
+
+def load_config(name: str):
+    path = HERE / f"{name}.py"
+    known = sorted(RUNNERS)
+    if name not in RUNNERS or not path.exists():
+        sys.exit(f"unknown experiment {name!r}; available: {', '.join(known)}")
+    spec = importlib.util.spec_from_file_location(f"experiments.{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.config()
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("exp", help="experiment name: " + ", ".join(sorted(RUNNERS)))
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="run directory (default runs/EXP-...)"
+    )
+    args = parser.parse_args(argv)
+
+    from hdmpjax.overrides import ConfigError, apply_overrides
+    from hdmpjax.training import runner
+
+    cfg = load_config(args.exp)
+    try:
+        cfg = apply_overrides(cfg, args.overrides)
+    except ConfigError as err:
+        sys.exit(f"error: {err}")
+    out = args.out or Path("runs") / f"{args.exp}-{time.strftime('%Y%m%d-%H%M%S')}"
+    summary = getattr(runner, RUNNERS[args.exp])(cfg, out)
+    sys.path.insert(0, str(HERE))
+    import plot
+
+    figures = plot.plot_viapoint(out)
+    print(json.dumps({k: summary[k] for k in ("hrl", "flat") if k in summary}, indent=1))
+    print(f"run directory: {out}\nfigures: {', '.join(map(str, figures))}")
+
+
+if __name__ == "__main__":
+    main()

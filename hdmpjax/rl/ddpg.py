@@ -1,0 +1,185 @@
+"""Deep deterministic policy gradient (Lillicrap et al. 2016; Silver et al. 2014), the paper's [6].
+
+Critic regression onto the target-network bootstrap
+
+    y = r + d * Q'(o', pi'(a_o')),    L_Q = mean (Q(o, a) - y)^2
+
+where ``d`` is the stored discount (``gamma`` or 0 at a terminal), and the actor ascends
+``mean Q(o, pi(a_o))``. The actor may see fewer inputs (``actor_obs``) than the critic (``obs``):
+the paper's actors see only the phase and goal. Targets follow by Polyak averaging,
+``theta' <- (1 - rho) theta' + rho theta``. Two TD3 safeguards are on by default (and can be
+switched off for plain DDPG): the bootstrap takes the smaller of two critics, and the target
+action carries clipped noise. Without them the meta-controller's critic over-estimated and the
+actor drifted away from the via-points (see docs/BENCHMARKS.md). The meta- and
+sub-controllers are two instances of this one learner (``hierarchical.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+from jax import Array
+
+from hdmpjax.rl.networks import Actor, Critic
+
+
+@dataclasses.dataclass(frozen=True)
+class DDPGConfig:
+    """Hyperparameters of one actor-critic learner (defaults: the paper author's DDPG settings)."""
+
+    gamma: float = 0.99
+    """Discount per transition."""
+    actor_lr: float = 1e-4
+    """Adam learning rate of the actor."""
+    critic_lr: float = 1e-3
+    """Adam learning rate of the critic."""
+    critic_weight_decay: float = 0.0
+    """Decoupled weight decay of the critic (the author's L2 was 1e-2)."""
+    soft_update: float = 0.01
+    """Polyak coefficient rho of the target networks."""
+    batch_size: int = 256
+    """Transitions per gradient step."""
+    max_grad_norm: float = 10.0
+    """Global-norm clip of both gradients."""
+    twin_critics: bool = True
+    """Clipped double-Q (TD3, Fujimoto et al. 2018): bootstrap from the smaller of two critics."""
+    target_noise: float = 0.2
+    """TD3 target-policy smoothing: std of the noise on pi'(o'), relative to the actor's out_std."""
+    target_noise_clip: float = 0.5
+    """Clip of that noise, relative to out_std."""
+
+    @property
+    def num_critics(self) -> int:
+        return 2 if self.twin_critics else 1
+
+
+class Transition(NamedTuple):
+    """One step for a learner; ``discount`` is gamma, or 0 where the episode or option ended."""
+
+    actor_obs: Array
+    obs: Array
+    action: Array
+    reward: Array
+    discount: Array
+    next_actor_obs: Array
+    next_obs: Array
+
+
+@struct.dataclass
+class DDPGState:
+    actor: dict
+    critic: dict
+    target_actor: dict
+    target_critic: dict
+    actor_opt: optax.OptState
+    critic_opt: optax.OptState
+
+
+class DDPG(NamedTuple):
+    """A learner as pure functions (optax style)."""
+
+    actor: Actor
+    critic: Critic
+    config: DDPGConfig
+    low: Array | None = None
+    """Optional lower bound of the actions (e.g. the workspace of a goal); None: unbounded."""
+    high: Array | None = None
+    """Optional upper bound of the actions."""
+
+    def _bound(self, action: Array) -> Array:
+        if self.low is None:
+            return action
+        lead = (1,) * (action.ndim - 1)
+        return jnp.clip(action, self.low.reshape(*lead, -1), self.high.reshape(*lead, -1))
+
+    def _optimisers(self):
+        cfg = self.config
+        actor_opt = optax.chain(
+            optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(cfg.actor_lr)
+        )
+        critic_opt = optax.chain(
+            optax.clip_by_global_norm(cfg.max_grad_norm),
+            optax.adamw(cfg.critic_lr, weight_decay=cfg.critic_weight_decay),
+        )
+        return actor_opt, critic_opt
+
+    def init(self, actor_vars: dict, critic_vars: dict) -> DDPGState:
+        """State from (pre-trained) actor variables and initial critic variables."""
+        actor_opt, critic_opt = self._optimisers()
+        return DDPGState(
+            actor=actor_vars,
+            critic=critic_vars,
+            target_actor=actor_vars,
+            target_critic=critic_vars,
+            actor_opt=actor_opt.init(actor_vars["params"]),
+            critic_opt=critic_opt.init(critic_vars["params"]),
+        )
+
+    def act(self, state: DDPGState, actor_obs: Array) -> Array:
+        """Deterministic action ``pi(actor_obs)``, clipped to the bounds if there are any."""
+        return self._bound(self.actor.apply(state.actor, actor_obs))
+
+    def q_values(self, variables: dict, obs: Array, action: Array) -> Array:
+        """All critics' values, shape (num_critics, ...): ``variables`` are stacked on axis 0."""
+        return jax.vmap(lambda v: self.critic.apply(v, obs, action))(variables)
+
+    def q_value(self, variables: dict, obs: Array, action: Array) -> Array:
+        """The first critic's value (the one the actor ascends)."""
+        return self.q_values(variables, obs, action)[0]
+
+    def update(
+        self, state: DDPGState, batch: Transition, key: Array, update_actor: Array | bool = True
+    ) -> tuple[DDPGState, dict]:
+        """One critic step, one actor step (skipped unless ``update_actor``), soft targets."""
+        cfg = self.config
+        actor_opt, critic_opt = self._optimisers()
+        next_action = self.actor.apply(state.target_actor, batch.next_actor_obs)
+        out_std = state.actor["constants"]["out_std"].reshape(*next_action.shape[:-1][:0], -1)
+        out_std = jnp.broadcast_to(out_std, next_action.shape)
+        smooth = cfg.target_noise * jax.random.normal(key, next_action.shape)
+        smooth = jnp.clip(smooth, -cfg.target_noise_clip, cfg.target_noise_clip) * out_std
+        next_action = self._bound(next_action + smooth)
+        next_q = jnp.min(self.q_values(state.target_critic, batch.next_obs, next_action), axis=0)
+        target = jax.lax.stop_gradient(batch.reward + batch.discount * next_q)
+
+        def critic_loss(params):
+            qs = self.q_values({**state.critic, "params": params}, batch.obs, batch.action)
+            return jnp.mean(jnp.sum((qs - target[None]) ** 2, axis=0)), qs[0]
+
+        (c_loss, q), c_grads = jax.value_and_grad(critic_loss, has_aux=True)(state.critic["params"])
+        c_updates, c_opt = critic_opt.update(c_grads, state.critic_opt, state.critic["params"])
+        critic = {**state.critic, "params": optax.apply_updates(state.critic["params"], c_updates)}
+
+        def actor_loss(params):
+            action = self._bound(
+                self.actor.apply({**state.actor, "params": params}, batch.actor_obs)
+            )
+            return -jnp.mean(self.q_value(critic, batch.obs, action))
+
+        a_loss, a_grads = jax.value_and_grad(actor_loss)(state.actor["params"])
+        a_updates, a_opt = actor_opt.update(a_grads, state.actor_opt, state.actor["params"])
+        new_actor_params = optax.apply_updates(state.actor["params"], a_updates)
+        keep = jnp.asarray(update_actor)
+        actor_params = jax.tree_util.tree_map(
+            lambda new, old: jnp.where(keep, new, old), new_actor_params, state.actor["params"]
+        )
+        a_opt = jax.tree_util.tree_map(
+            lambda new, old: jnp.where(keep, new, old), a_opt, state.actor_opt
+        )
+        actor = {**state.actor, "params": actor_params}
+        rho = self.config.soft_update
+        new_state = DDPGState(
+            actor=actor,
+            critic=critic,
+            target_actor=optax.incremental_update(actor, state.target_actor, rho),
+            target_critic=optax.incremental_update(critic, state.target_critic, rho),
+            actor_opt=a_opt,
+            critic_opt=c_opt,
+        )
+        metrics = {"critic_loss": c_loss, "actor_loss": a_loss, "q_mean": jnp.mean(q)}
+        return new_state, metrics

@@ -1,0 +1,171 @@
+"""The hierarchical actor-critic of Algorithm 1, with DMPs as options.
+
+The meta-controller sees the episode's canonical phase and picks the goal ``g_k`` of option ``k``
+(a via-point, grasp, release or the destination); the sub-controller sees the option's own phase
+and goal and outputs the forcing term ``f`` of eq. 1. Option ``k`` is a DMP from the position where
+the previous option ended to ``g_k``, lasting ``ends[k] - ends[k-1]`` steps; it is sub-terminal
+when its time is up (its phase has decayed to ``s_end``). Rewards:
+
+* sub-controller, intrinsic: ``r_int = -(w_speed |xd|^2 dt + [option ends] w_goal |x - g_k|)``
+* meta-controller, extrinsic: the task's reward summed over the option (SMDP transition
+  ``(s_0, g, R_ext, s')`` of Algorithm 1)
+
+Both learners are instances of ``ddpg.DDPG``. A flat agent is the same machine with one option
+whose goal is fixed to the demonstration's end, the task's extrinsic reward and no meta updates.
+Everything here is written for one episode; ``vmap`` batches it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+from jax import Array
+
+from hdmpjax.dmp import transformation
+from hdmpjax.dmp.transformation import DMPState, DMPSystem
+from hdmpjax.rl.ddpg import DDPG, DDPGState, Transition
+
+
+@dataclasses.dataclass(frozen=True)
+class HierarchyConfig:
+    """Options and exploration of the hierarchical (or flat) agent."""
+
+    segment_ends: tuple[int, ...] = (20, 55, 100)
+    """Step at which each option ends; the last is the episode length."""
+    hierarchical: bool = True
+    """False: flat DDPG (one option, the demo's goal, extrinsic reward, no meta-controller)."""
+    sub_noise: float = 0.3
+    """Exploration std of the forcing term, relative to the pre-trained actor's output std."""
+    meta_noise: float = 0.02
+    """Exploration std of the goals [m]."""
+    noise_correlation: float = 0.9
+    """AR(1) coefficient of the forcing-term noise from step to step (0 = white)."""
+    speed_weight: float = 1e-2
+    """Weight of |xd|^2 dt in the intrinsic reward (paper eq. 6)."""
+    goal_weight: float = 10.0
+    """Weight of the option's terminal distance to its goal in the intrinsic reward."""
+
+    @property
+    def num_steps(self) -> int:
+        return self.segment_ends[-1]
+
+    @property
+    def segment_starts(self) -> tuple[int, ...]:
+        return (0, *self.segment_ends[:-1])
+
+
+@struct.dataclass
+class AgentState:
+    """Learner states of both controllers."""
+
+    sub: DDPGState
+    meta: DDPGState
+
+
+class Episode(NamedTuple):
+    sub: Transition  # leaves (T, ...)
+    meta: Transition  # leaves (K, ...)
+    positions: Array  # (T + 1, D)
+    goals: Array  # (K, D) goals chosen at the option starts
+    extrinsic: Array  # (T,) extrinsic reward per step
+
+
+class HierarchicalAgent(NamedTuple):
+    """DMP options driven by a meta- and a sub-controller; ``reward_fn(t, x, xd)`` is the task's."""
+
+    sub: DDPG
+    meta: DDPG
+    system: DMPSystem
+    config: HierarchyConfig
+    dt: float
+    scaled: Array  # (K, D) bool: option dimensions that take the (g - x0) forcing scale
+    fixed_goal: Array  # (D,) goal of the flat agent
+
+    def meta_obs(self, t: Array, x: Array, xd: Array) -> tuple[Array, Array]:
+        """(actor, critic) observations of the meta-controller at step ``t``."""
+        s = jnp.exp(-self.system.alpha * t / self.config.num_steps)[None]
+        return s, jnp.concatenate([s, x, xd])
+
+    def episode(
+        self, state: AgentState, reward_fn, x0: Array, key: Array, explore: bool
+    ) -> Episode:
+        """One episode from rest at ``x0``; exploration noise only where ``explore``."""
+        cfg, dim = self.config, x0.shape[0]
+        starts, ends = np.array(cfg.segment_starts), np.array(cfg.segment_ends)
+        t_all = np.arange(cfg.num_steps)
+        seg = np.searchsorted(ends, t_all, side="right")
+        local = t_all - starts[seg]
+        length = (ends - starts)[seg]
+        gamma_sub, gamma_meta = self.sub.config.gamma, self.meta.config.gamma
+        noise_scale = cfg.sub_noise * state.sub.actor["constants"]["out_std"] * explore
+        rho = cfg.noise_correlation
+
+        def body(carry, inputs):
+            x, xd, x_start, g, noise, key = carry
+            t, k, n, span = inputs
+            key, key_goal, key_noise = jax.random.split(key, 3)
+            meta_actor_obs, meta_obs = self.meta_obs(t, x, xd)
+            if cfg.hierarchical:
+                proposal = self.meta.act(state.meta, meta_actor_obs)
+                proposal = proposal + explore * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
+                proposal = self.meta._bound(proposal)
+            else:
+                proposal = self.fixed_goal
+            starting = n == 0
+            g = jnp.where(starting, proposal, g)
+            x_start = jnp.where(starting, x, x_start)
+            tau = span * self.dt
+            s = jnp.exp(-self.system.alpha * n * self.dt / tau)
+            actor_obs = jnp.concatenate([s[None], g])
+            fresh = jax.random.normal(key_noise, (dim,))
+            noise = rho * noise + jnp.sqrt(1.0 - rho**2) * fresh
+            f = self.sub.act(state.sub, actor_obs) + noise_scale * noise
+            dmp = DMPState(x=x, v=tau * xd, s=s)
+            nxt = transformation.step(self.system, x_start, g, tau, self.scaled[k], dmp, f, self.dt)
+            x_next, xd_next = nxt.x, nxt.v / tau
+            r_ext = reward_fn(t + 1, x_next, xd_next)
+            ending = n + 1 == span
+            r_int = -(cfg.speed_weight * jnp.sum(xd_next**2) * self.dt)
+            r_int = r_int - ending * cfg.goal_weight * jnp.linalg.norm(x_next - g)
+            last = t + 1 == cfg.num_steps
+            transition = Transition(
+                actor_obs=actor_obs,
+                obs=jnp.concatenate([actor_obs, x - g, xd]),
+                action=f,
+                reward=r_int if cfg.hierarchical else r_ext,
+                discount=gamma_sub * (1.0 - (ending if cfg.hierarchical else last)),
+                next_actor_obs=jnp.concatenate([nxt.s[None], g]),
+                next_obs=jnp.concatenate([nxt.s[None], g, x_next - g, xd_next]),
+            )
+            out = (transition, meta_actor_obs, meta_obs, g, r_ext, x_next)
+            return (x_next, xd_next, x_start, g, noise, key), out
+
+        init = (x0, jnp.zeros_like(x0), x0, x0, jnp.zeros_like(x0), key)
+        inputs = (jnp.asarray(t_all), jnp.asarray(seg), jnp.asarray(local), jnp.asarray(length))
+        (x_end, xd_end, *_), outs = jax.lax.scan(body, init, inputs)
+        sub, meta_actor_obs, meta_obs, goals, r_ext, xs = outs
+        final_actor_obs, final_obs = self.meta_obs(jnp.asarray(cfg.num_steps), x_end, xd_end)
+        next_index = np.append(starts[1:], 0)
+        is_last = jnp.asarray(np.arange(len(starts)) == len(starts) - 1)
+        pick = lambda a, a_final: jnp.where(  # noqa: E731
+            is_last[:, None], a_final[None], a[next_index]
+        )
+        segment_return = jax.ops.segment_sum(r_ext, jnp.asarray(seg), num_segments=len(starts))
+        meta = Transition(
+            actor_obs=meta_actor_obs[starts],
+            obs=meta_obs[starts],
+            action=goals[starts],
+            reward=segment_return,
+            discount=gamma_meta * (1.0 - is_last),
+            next_actor_obs=pick(meta_actor_obs, final_actor_obs),
+            next_obs=pick(meta_obs, final_obs),
+        )
+        positions = jnp.concatenate([x0[None], xs], axis=0)
+        return Episode(
+            sub=sub, meta=meta, positions=positions, goals=goals[starts], extrinsic=r_ext
+        )

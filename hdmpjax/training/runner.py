@@ -1,0 +1,85 @@
+"""Host loop of the via-point experiment: pre-train, train in compiled chunks, log, save, plot."""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from hdmpjax.demo.generators import viapoint_line
+from hdmpjax.overrides import to_dict
+from hdmpjax.tasks.via_point import path_length
+from hdmpjax.training import checkpoint
+from hdmpjax.training.logging import CSVLog, Progress
+from hdmpjax.training.viapoint import ViaPointConfig, make_run
+
+SUCCESS_RADIUS = 0.01  # [m] a via-point counts as passed within 1 cm
+
+
+def environment() -> dict:
+    """Versions and device of this run."""
+    import flax
+    import optax
+
+    return {
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "flax": flax.__version__,
+        "optax": optax.__version__,
+        "device": jax.devices()[0].device_kind,
+        "platform": jax.default_backend(),
+    }
+
+
+def run_viapoint(cfg: ViaPointConfig, out: Path) -> dict:
+    """Trains HRL and flat DDPG on ``cfg.seeds`` seeds each; writes the run directory ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(to_dict(cfg), indent=2))
+    demo = viapoint_line(cfg.demo_seed).position
+    log = CSVLog(out / "metrics.csv")
+    summary: dict = {"environment": environment(), "via_points": cfg.task.via_points}
+    trajectories = {"demo": demo}
+    start = time.time()
+    for name, hierarchical in (("hrl", True), ("flat", False)):
+        t0 = time.time()
+        _, init, chunk, evaluate = make_run(cfg, demo, hierarchical)
+        keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
+        states, pre_losses, pre_positions = init(keys)
+        progress = Progress(cfg.train.iterations, name)
+        done = 0
+        for _ in range(cfg.train.num_chunks):
+            states, metrics = chunk(states)
+            metrics = jax.device_get(metrics)
+            log.write(name, done, metrics)
+            done += cfg.train.iterations_per_chunk
+            keys_shown = ("via1_dist", "via2_dist", "goal_dist", "eval_return")
+            progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in keys_shown})
+        checkpoint.save(out / "checkpoints" / name, done, states)
+        final = jax.device_get(evaluate(states))
+        positions = np.asarray(final.positions)
+        trajectories[name] = positions
+        trajectories[f"{name}_pretrained"] = np.asarray(pre_positions)
+        d1 = np.linalg.norm(positions[:, cfg.task.via_steps[0]] - cfg.task.via_points[0], axis=-1)
+        d2 = np.linalg.norm(positions[:, cfg.task.via_steps[1]] - cfg.task.via_points[1], axis=-1)
+        dg = np.linalg.norm(positions[:, -1] - demo[-1], axis=-1)
+        summary[name] = {
+            "via1_dist_m": d1.tolist(),
+            "via2_dist_m": d2.tolist(),
+            "goal_dist_m": dg.tolist(),
+            "seeds_through_both_within_1cm": int(
+                np.sum((d1 <= SUCCESS_RADIUS) & (d2 <= SUCCESS_RADIUS))
+            ),
+            "return": np.asarray(final.extrinsic).sum(-1).tolist(),
+            "path_length_m": [path_length(p) for p in positions],
+            "pretrain_loss": {k: np.asarray(v).tolist() for k, v in pre_losses.items()},
+            "wall_s": time.time() - t0,
+        }
+    summary["demo_path_length_m"] = path_length(demo)
+    summary["wall_s"] = time.time() - start
+    np.savez(out / "trajectories.npz", **trajectories)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

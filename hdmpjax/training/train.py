@@ -1,0 +1,146 @@
+"""One compiled training chunk for the hierarchical (or flat) agent: rollouts, buffers, updates.
+
+``make_trainer`` returns pure functions. ``chunk`` is a ``lax.scan`` over iterations; each
+iteration runs ``num_envs`` episodes in parallel (``vmap`` of ``HierarchicalAgent.episode``),
+writes their transitions into the device replay buffers, then takes ``sub_updates`` and
+``meta_updates`` DDPG steps (Algorithm 1 updates once per environment step; batching the same
+number of updates after a batch of episodes is the usual vectorised form). A deterministic
+evaluation episode closes each iteration. ``vmap`` over seeds happens outside.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+from jax import Array
+
+from hdmpjax.rl import replay
+from hdmpjax.rl.hierarchical import AgentState, HierarchicalAgent
+from hdmpjax.rl.networks import init_critic
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Budget of one training run (one seed)."""
+
+    num_envs: int = 32
+    """Episodes run in parallel per iteration."""
+    iterations: int = 300
+    """Training iterations (one batch of episodes each)."""
+    iterations_per_chunk: int = 50
+    """Iterations per compiled call; the host logs and checkpoints between calls."""
+    sub_updates: int = 16
+    """Sub-controller gradient steps per iteration."""
+    meta_updates: int = 16
+    """Meta-controller gradient steps per iteration."""
+    actor_delay: int = 10
+    """Iterations of critic-only training before the actors move (protects the pre-training)."""
+    sub_buffer: int = 200_000
+    """Capacity of the sub-controller replay buffer."""
+    meta_buffer: int = 20_000
+    """Capacity of the meta-controller replay buffer."""
+
+    @property
+    def num_chunks(self) -> int:
+        return -(-self.iterations // self.iterations_per_chunk)
+
+
+@struct.dataclass
+class TrainState:
+    agent: AgentState
+    sub_buffer: replay.BufferState
+    meta_buffer: replay.BufferState
+    key: Array
+    iteration: Array
+
+
+class Trainer(NamedTuple):
+    init: callable
+    chunk: callable
+
+
+def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg: TrainConfig):
+    """Pure ``init(key, sub_actor, meta_actor) -> TrainState``, ``chunk(ts) -> (ts, metrics)``."""
+
+    def rollouts(state: AgentState, key: Array, explore: bool):
+        keys = jax.random.split(key, cfg.num_envs)
+        return jax.vmap(lambda k: agent.episode(state, reward_fn, x0, k, explore))(keys)
+
+    def flat(tree):
+        return jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), tree)
+
+    def init(key: Array, sub_actor: dict, meta_actor: dict) -> TrainState:
+        key, key_sub, key_meta, key_roll = jax.random.split(key, 4)
+        empty = {"params": {}}
+        probe = AgentState(
+            sub=agent.sub.init(sub_actor, empty), meta=agent.meta.init(meta_actor, empty)
+        )
+        episodes = rollouts(probe, key_roll, True)
+        sub_tr, meta_tr = flat(episodes.sub), flat(episodes.meta)
+        sub_critic = init_critics(key_sub, agent.sub, sub_tr)
+        meta_critic = init_critics(key_meta, agent.meta, meta_tr)
+        state = AgentState(
+            sub=agent.sub.init(sub_actor, sub_critic), meta=agent.meta.init(meta_actor, meta_critic)
+        )
+        one = lambda tree: jax.tree_util.tree_map(lambda x: x[0], tree)  # noqa: E731
+        return TrainState(
+            agent=state,
+            sub_buffer=replay.init(one(sub_tr), cfg.sub_buffer),
+            meta_buffer=replay.init(one(meta_tr), cfg.meta_buffer),
+            key=key,
+            iteration=jnp.zeros((), jnp.int32),
+        )
+
+    def init_critics(key, learner, transitions):
+        keys = jax.random.split(key, learner.config.num_critics)
+        make = lambda k: init_critic(k, learner.critic, transitions.obs, transitions.action)  # noqa: E731
+        return jax.vmap(make)(keys)
+
+    def learn(learner, learner_state, buffer, key, num_updates, update_actor):
+        def body(carry, k):
+            key_batch, key_update = jax.random.split(k)
+            batch = replay.sample(buffer, key_batch, learner.config.batch_size)
+            return learner.update(carry, batch, key_update, update_actor)
+
+        return jax.lax.scan(body, learner_state, jax.random.split(key, num_updates))
+
+    def iteration(ts: TrainState, _) -> tuple[TrainState, dict]:
+        key, key_roll, key_sub, key_meta, key_eval = jax.random.split(ts.key, 5)
+        episodes = rollouts(ts.agent, key_roll, True)
+        sub_buffer = replay.add(ts.sub_buffer, flat(episodes.sub))
+        meta_buffer = replay.add(ts.meta_buffer, flat(episodes.meta))
+        move = ts.iteration >= cfg.actor_delay
+        sub, sub_metrics = learn(
+            agent.sub, ts.agent.sub, sub_buffer, key_sub, cfg.sub_updates, move
+        )
+        meta, meta_metrics = ts.agent.meta, {}
+        if agent.config.hierarchical:
+            meta, meta_metrics = learn(
+                agent.meta, meta, meta_buffer, key_meta, cfg.meta_updates, move
+            )
+        state = AgentState(sub=sub, meta=meta)
+        greedy = agent.episode(state, reward_fn, x0, key_eval, False)
+        metrics = {
+            "explore_return": jnp.mean(jnp.sum(episodes.extrinsic, axis=-1)),
+            "eval_return": jnp.sum(greedy.extrinsic),
+            **metrics_fn(greedy.positions),
+            **{f"sub_{k}": jnp.mean(v) for k, v in sub_metrics.items()},
+            **{f"meta_{k}": jnp.mean(v) for k, v in meta_metrics.items()},
+        }
+        new = TrainState(
+            agent=state,
+            sub_buffer=sub_buffer,
+            meta_buffer=meta_buffer,
+            key=key,
+            iteration=ts.iteration + 1,
+        )
+        return new, metrics
+
+    def chunk(ts: TrainState) -> tuple[TrainState, dict]:
+        return jax.lax.scan(iteration, ts, length=cfg.iterations_per_chunk)
+
+    return Trainer(init=init, chunk=chunk)

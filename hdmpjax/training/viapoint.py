@@ -1,0 +1,137 @@
+"""The via-point experiment (paper sec. IV, Fig. 3): hierarchical vs flat DDPG from one demo.
+
+Pure parts only: building both agents from the configuration, pre-training their actors on the
+demonstration, and the compiled training chunk vmapped over seeds. ``experiments/train.py``
+runs the host loop (logging, checkpoints, figures).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import Array
+
+from hdmpjax.dmp.transformation import DMPSystem
+from hdmpjax.rl.ddpg import DDPG, DDPGConfig
+from hdmpjax.rl.hierarchical import HierarchicalAgent, HierarchyConfig
+from hdmpjax.rl.networks import Actor, Critic
+from hdmpjax.rl.pretrain import option_targets
+from hdmpjax.rl.regression import fit_actor
+from hdmpjax.tasks.via_point import ViaPointTask
+from hdmpjax.training.train import TrainConfig, make_trainer
+
+
+@dataclasses.dataclass(frozen=True)
+class DMPConfig:
+    """Constants of the transformation system (eq. 1) and its fit."""
+
+    K: float = 100.0
+    """Spring constant."""
+    D: float = 20.0
+    """Damping (2 sqrt(K): critically damped)."""
+    formulation: str = "paper"
+    """'paper' ((g - x0) f), 'unscaled' or 'pastor'."""
+    min_amplitude: float = 0.01
+    """Dimensions whose |g - x0| is below this [m] take a unit forcing scale."""
+
+    def system(self) -> DMPSystem:
+        return DMPSystem(K=self.K, D=self.D, formulation=self.formulation)
+
+
+@dataclasses.dataclass(frozen=True)
+class ViaPointConfig:
+    """Everything the via-point experiment needs; the defaults are the experiment."""
+
+    seeds: int = 5
+    """Independent training runs per agent (vmapped)."""
+    seed: int = 0
+    """Base PRNG seed."""
+    demo_seed: int = 0
+    """Seed of the synthetic demonstration."""
+    pretrain_iters: int = 20_000
+    """Adam steps of actor pre-training (lr 1e-4, eps 1e-3: paper sec. III-A)."""
+    goal_jitter: float = 0.03
+    """Std [m] of the goal inputs' jitter in sub-actor pre-training (see ``option_targets``)."""
+    goal_margin: float = 0.1
+    """Goals are kept inside the demonstration's bounding box grown by this margin [m]."""
+    goal_copies: int = 8
+    """Jittered copies of each option's samples in sub-actor pre-training."""
+    task: ViaPointTask = ViaPointTask()
+    dmp: DMPConfig = DMPConfig()
+    hierarchy: HierarchyConfig = HierarchyConfig()
+    sub: DDPGConfig = DDPGConfig()
+    meta: DDPGConfig = DDPGConfig(actor_lr=1e-3, batch_size=64)
+    train: TrainConfig = TrainConfig()
+
+
+def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool):
+    """The agent and its pre-training targets for a (T + 1, D) demonstration."""
+    system = cfg.dmp.system()
+    ends = cfg.task.segment_ends if hierarchical else (cfg.task.num_steps,)
+    hcfg = dataclasses.replace(cfg.hierarchy, segment_ends=ends, hierarchical=hierarchical)
+    targets = option_targets(
+        system, demo, cfg.task.dt, ends, cfg.dmp.min_amplitude, cfg.goal_jitter, cfg.goal_copies
+    )
+    dim = demo.shape[1]
+    agent = HierarchicalAgent(
+        sub=DDPG(Actor(action_dim=dim), Critic(), cfg.sub),
+        meta=DDPG(
+            Actor(action_dim=dim),
+            Critic(),
+            cfg.meta,
+            low=jnp.asarray(demo.min(axis=0) - cfg.goal_margin, jnp.float32),
+            high=jnp.asarray(demo.max(axis=0) + cfg.goal_margin, jnp.float32),
+        ),
+        system=system,
+        config=hcfg,
+        dt=cfg.task.dt,
+        scaled=targets.scaled,
+        fixed_goal=jnp.asarray(demo[-1], jnp.float32),
+    )
+    return agent, targets
+
+
+def make_run(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool):
+    """``init(keys) -> states`` and ``chunk(states) -> (states, metrics)``, both over seeds."""
+    agent, targets = build(cfg, demo, hierarchical)
+    goal = jnp.asarray(demo[-1], jnp.float32)
+    x0 = jnp.asarray(demo[0], jnp.float32)
+    trainer = make_trainer(
+        agent,
+        lambda t, x, xd: cfg.task.reward(goal, t, x, xd),
+        lambda positions: cfg.task.distances(positions, goal),
+        x0,
+        cfg.train,
+    )
+
+    def init_one(key: Array):
+        key_sub, key_meta, key_init = jax.random.split(key, 3)
+        sub_actor, sub_losses = fit_actor(
+            key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets, cfg.pretrain_iters
+        )
+        meta_actor, meta_losses = fit_actor(
+            key_meta,
+            agent.meta.actor,
+            targets.meta_inputs,
+            targets.meta_targets,
+            cfg.pretrain_iters,
+        )
+        state = trainer.init(key_init, sub_actor, meta_actor)
+        pre = agent.episode(state.agent, trainer_reward(cfg, goal), x0, key_init, False)
+        return state, {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}, pre.positions
+
+    init = jax.jit(jax.vmap(init_one))
+    chunk = jax.jit(jax.vmap(trainer.chunk), donate_argnums=0)
+
+    def evaluate(states):
+        one = lambda s: agent.episode(s.agent, trainer_reward(cfg, goal), x0, s.key, False)  # noqa: E731
+        return jax.jit(jax.vmap(one))(states)
+
+    return agent, init, chunk, evaluate
+
+
+def trainer_reward(cfg: ViaPointConfig, goal: Array):
+    return lambda t, x, xd: cfg.task.reward(goal, t, x, xd)

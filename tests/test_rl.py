@@ -1,0 +1,115 @@
+"""Replay buffer, DDPG targets and updates, pre-training regression."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hdmpjax.rl import replay
+from hdmpjax.rl.ddpg import DDPG, DDPGConfig, Transition
+from hdmpjax.rl.networks import Actor, Critic, init_actor, init_critic
+from hdmpjax.rl.regression import fit_actor
+
+
+def transition(n, obs_dim=2, act_dim=1, reward=0.0, discount=0.99):
+    obs = jnp.arange(n * obs_dim, dtype=jnp.float32).reshape(n, obs_dim)
+    return Transition(
+        actor_obs=obs,
+        obs=obs,
+        action=jnp.zeros((n, act_dim)),
+        reward=jnp.full((n,), reward),
+        discount=jnp.full((n,), discount),
+        next_actor_obs=obs + 1.0,
+        next_obs=obs + 1.0,
+    )
+
+
+def test_buffer_wraps_and_samples_only_filled_slots():
+    example = jax.tree_util.tree_map(lambda x: x[0], transition(1))
+    buf = replay.init(example, capacity=5)
+    buf = replay.add(buf, transition(3, reward=1.0))
+    assert int(buf.size) == 3 and int(buf.position) == 3
+    batch = replay.sample(buf, jax.random.PRNGKey(0), 200)
+    assert np.all(np.asarray(batch.reward) == 1.0)  # never an empty (zero) slot
+    buf = replay.add(buf, transition(4, reward=2.0))
+    assert int(buf.size) == 5 and int(buf.position) == 2
+    # slots 3, 4, 0, 1 were overwritten by the second batch; slot 2 still holds the first
+    np.testing.assert_array_equal(np.asarray(buf.data.reward), [2.0, 2.0, 1.0, 2.0, 2.0])
+
+
+def test_buffer_rejects_batch_larger_than_capacity():
+    example = jax.tree_util.tree_map(lambda x: x[0], transition(1))
+    with pytest.raises(ValueError, match="does not fit"):
+        replay.add(replay.init(example, 2), transition(3))
+
+
+def make_learner(cfg):
+    learner = DDPG(Actor(action_dim=1), Critic(hidden=(16,)), cfg)
+    tr = transition(8)
+    unit_actions = jax.random.normal(jax.random.PRNGKey(9), tr.action.shape)  # out_std ~ 1
+    actor = init_actor(jax.random.PRNGKey(0), learner.actor, tr.actor_obs, unit_actions)
+    keys = jax.random.split(jax.random.PRNGKey(1), cfg.num_critics)
+    critic = jax.vmap(lambda k: init_critic(k, learner.critic, tr.obs, tr.action))(keys)
+    return learner, learner.init(actor, critic), tr
+
+
+def test_critic_target_hand_computed_terminal_and_non_terminal():
+    """With no target noise and soft_update 0, the critic regresses onto r + d * min Q'."""
+    cfg = DDPGConfig(target_noise=0.0, soft_update=0.0, critic_lr=0.0, actor_lr=0.0)
+    learner, state, tr = make_learner(cfg)
+    batch = tr._replace(reward=jnp.array([1.0, -2.0] * 4), discount=jnp.array([0.9, 0.0] * 4))
+    next_q = learner.q_values(
+        state.target_critic,
+        batch.next_obs,
+        learner.actor.apply(state.target_actor, batch.next_actor_obs),
+    )
+    q = learner.q_values(state.critic, batch.obs, batch.action)
+    # y = r + d * min(Q1', Q2'): 1 + 0.9 min(...) for even rows, -2 exactly for the terminal ones
+    y = batch.reward + batch.discount * jnp.min(next_q, axis=0)
+    np.testing.assert_allclose(np.asarray(y[1::2]), -2.0)
+    want = float(jnp.mean(jnp.sum((q - y[None]) ** 2, axis=0)))
+    _, metrics = learner.update(state, batch, jax.random.PRNGKey(0))
+    np.testing.assert_allclose(float(metrics["critic_loss"]), want, rtol=1e-5)
+
+
+def test_critic_learns_a_constant_reward_bandit():
+    """One-step episodes with reward 1: Q converges to 1 (rejax-style probe)."""
+    cfg = DDPGConfig(critic_lr=1e-2, actor_lr=0.0, twin_critics=False)
+    learner, state, tr = make_learner(cfg)
+    batch = tr._replace(reward=jnp.ones(8), discount=jnp.zeros(8))
+    step = jax.jit(lambda s, k: learner.update(s, batch, k))
+    for k in jax.random.split(jax.random.PRNGKey(3), 300):
+        state, metrics = step(state, k)
+    q = learner.q_value(state.critic, batch.obs, batch.action)
+    np.testing.assert_allclose(np.asarray(q), 1.0, atol=0.1)
+
+
+def test_actor_moves_up_the_critic_gradient():
+    """Reward = action (one-step): after training, the actor's action has increased."""
+    cfg = DDPGConfig(critic_lr=1e-2, actor_lr=1e-2, twin_critics=False)
+    learner, state, tr = make_learner(cfg)
+    before = float(jnp.mean(learner.act(state, tr.actor_obs)))
+    key = jax.random.PRNGKey(4)
+    step = jax.jit(learner.update)
+    for k in jax.random.split(key, 300):
+        action = jax.random.normal(k, (8, 1))
+        batch = tr._replace(action=action, reward=action[:, 0], discount=jnp.zeros(8))
+        state, _ = step(state, batch, k)
+    assert float(jnp.mean(learner.act(state, tr.actor_obs))) > before + 0.5
+
+
+def test_bounded_actions_stay_inside():
+    learner, state, tr = make_learner(DDPGConfig())
+    bounded = learner._replace(low=jnp.array([-0.01]), high=jnp.array([0.01]))
+    action = bounded.act(state, 100.0 * tr.actor_obs)
+    assert float(jnp.max(jnp.abs(action))) <= 0.01
+
+
+def test_pretraining_fits_targets_unclipped():
+    """Targets far outside [-1, 1] are reached: the output is affine, never squashed."""
+    x = jnp.linspace(0.0, 1.0, 50)[:, None]
+    y = jnp.concatenate([300.0 * jnp.sin(3 * x), -50.0 + 10 * x], axis=1)
+    variables, losses = fit_actor(jax.random.PRNGKey(0), Actor(action_dim=2), x, y, 3000, 1e-3)
+    pred = Actor(action_dim=2).apply(variables, x)
+    assert float(losses[-1]) < 1e-2 * float(losses[0])
+    assert float(jnp.max(pred[:, 0])) > 250.0
