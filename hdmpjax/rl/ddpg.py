@@ -52,6 +52,10 @@ class DDPGConfig:
     """TD3 target-policy smoothing: std of the noise on pi'(o'), relative to the actor's out_std."""
     target_noise_clip: float = 0.5
     """Clip of that noise, relative to out_std."""
+    prior_weight: float = 0.0
+    """Weight of a proximal term ``mean |(pi - pi_0) / out_std|^2`` that keeps the actor near its
+    pre-trained policy ``pi_0`` (0: plain DPG). The critic's gradient per step is noisy; without
+    the term the forcing-term actor drifted off the demonstration within a few hundred updates."""
 
     @property
     def num_critics(self) -> int:
@@ -73,6 +77,8 @@ class Transition(NamedTuple):
 @struct.dataclass
 class DDPGState:
     actor: dict
+    prior_actor: dict
+    prior_actor: dict
     critic: dict
     target_actor: dict
     target_critic: dict
@@ -113,6 +119,7 @@ class DDPG(NamedTuple):
         actor_opt, critic_opt = self._optimisers()
         return DDPGState(
             actor=actor_vars,
+            prior_actor=actor_vars,
             critic=critic_vars,
             target_actor=actor_vars,
             target_critic=critic_vars,
@@ -139,10 +146,9 @@ class DDPG(NamedTuple):
         cfg = self.config
         actor_opt, critic_opt = self._optimisers()
         next_action = self.actor.apply(state.target_actor, batch.next_actor_obs)
-        out_std = state.actor["constants"]["out_std"].reshape(*next_action.shape[:-1][:0], -1)
-        out_std = jnp.broadcast_to(out_std, next_action.shape)
+        noise_std = jnp.broadcast_to(state.actor["constants"]["out_std"], next_action.shape)
         smooth = cfg.target_noise * jax.random.normal(key, next_action.shape)
-        smooth = jnp.clip(smooth, -cfg.target_noise_clip, cfg.target_noise_clip) * out_std
+        smooth = jnp.clip(smooth, -cfg.target_noise_clip, cfg.target_noise_clip) * noise_std
         next_action = self._bound(next_action + smooth)
         next_q = jnp.min(self.q_values(state.target_critic, batch.next_obs, next_action), axis=0)
         target = jax.lax.stop_gradient(batch.reward + batch.discount * next_q)
@@ -155,11 +161,15 @@ class DDPG(NamedTuple):
         c_updates, c_opt = critic_opt.update(c_grads, state.critic_opt, state.critic["params"])
         critic = {**state.critic, "params": optax.apply_updates(state.critic["params"], c_updates)}
 
+        prior = self.actor.apply(state.prior_actor, batch.actor_obs)
+        lead = (1,) * (prior.ndim - 1)
+        out_std = state.actor["constants"]["out_std"].reshape(*lead, -1)
+
         def actor_loss(params):
-            action = self._bound(
-                self.actor.apply({**state.actor, "params": params}, batch.actor_obs)
-            )
-            return -jnp.mean(self.q_value(critic, batch.obs, action))
+            raw = self.actor.apply({**state.actor, "params": params}, batch.actor_obs)
+            q = jnp.mean(self.q_value(critic, batch.obs, self._bound(raw)))
+            proximal = jnp.mean(jnp.sum(((raw - prior) / out_std) ** 2, axis=-1))
+            return -q + cfg.prior_weight * proximal
 
         a_loss, a_grads = jax.value_and_grad(actor_loss)(state.actor["params"])
         a_updates, a_opt = actor_opt.update(a_grads, state.actor_opt, state.actor["params"])
@@ -175,6 +185,7 @@ class DDPG(NamedTuple):
         rho = self.config.soft_update
         new_state = DDPGState(
             actor=actor,
+            prior_actor=state.prior_actor,
             critic=critic,
             target_actor=optax.incremental_update(actor, state.target_actor, rho),
             target_critic=optax.incremental_update(critic, state.target_critic, rho),

@@ -92,9 +92,9 @@ class HierarchicalAgent(NamedTuple):
         return s, jnp.concatenate([s, x, xd])
 
     def episode(
-        self, state: AgentState, reward_fn, x0: Array, key: Array, explore: bool
+        self, state: AgentState, reward_fn, x0: Array, key: Array, explore: Array | float
     ) -> Episode:
-        """One episode from rest at ``x0``; exploration noise only where ``explore``."""
+        """One episode from rest at ``x0``; ``explore`` scales the exploration noise (0: greedy)."""
         cfg, dim = self.config, x0.shape[0]
         starts, ends = np.array(cfg.segment_starts), np.array(cfg.segment_ends)
         t_all = np.arange(cfg.num_steps)

@@ -19,11 +19,16 @@ class CSVLog:
 
     def write(self, agent: str, first_iteration: int, metrics: dict[str, np.ndarray]) -> None:
         """``metrics`` leaves have shape (seeds, iterations)."""
-        names = sorted(metrics)
-        seeds, iterations = np.shape(metrics[names[0]])
         new = self._fields is None
         if new:
-            self._fields = ["iteration", "agent", "seed", *names]
+            self._fields = ["iteration", "agent", "seed", *sorted(metrics)]
+        names = self._fields[3:]
+        extra = set(metrics) - set(names)
+        if extra:
+            raise ValueError(f"metrics {sorted(extra)} are not columns of {self.path}")
+        seeds, iterations = np.shape(next(iter(metrics.values())))
+        nan = np.full((seeds, iterations), np.nan)
+        metrics = {n: metrics.get(n, nan) for n in names}
         with self.path.open("a", newline="") as fh:
             writer = csv.writer(fh)
             if new:

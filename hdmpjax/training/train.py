@@ -43,6 +43,8 @@ class TrainConfig:
     """Capacity of the sub-controller replay buffer."""
     meta_buffer: int = 20_000
     """Capacity of the meta-controller replay buffer."""
+    final_noise: float = 0.25
+    """Exploration noise at the last iteration, as a fraction of the first (linear decay)."""
 
     @property
     def num_chunks(self) -> int:
@@ -66,7 +68,7 @@ class Trainer(NamedTuple):
 def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg: TrainConfig):
     """Pure ``init(key, sub_actor, meta_actor) -> TrainState``, ``chunk(ts) -> (ts, metrics)``."""
 
-    def rollouts(state: AgentState, key: Array, explore: bool):
+    def rollouts(state: AgentState, key: Array, explore: Array | float):
         keys = jax.random.split(key, cfg.num_envs)
         return jax.vmap(lambda k: agent.episode(state, reward_fn, x0, k, explore))(keys)
 
@@ -79,7 +81,7 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         probe = AgentState(
             sub=agent.sub.init(sub_actor, empty), meta=agent.meta.init(meta_actor, empty)
         )
-        episodes = rollouts(probe, key_roll, True)
+        episodes = rollouts(probe, key_roll, 1.0)
         sub_tr, meta_tr = flat(episodes.sub), flat(episodes.meta)
         sub_critic = init_critics(key_sub, agent.sub, sub_tr)
         meta_critic = init_critics(key_meta, agent.meta, meta_tr)
@@ -110,7 +112,8 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
 
     def iteration(ts: TrainState, _) -> tuple[TrainState, dict]:
         key, key_roll, key_sub, key_meta, key_eval = jax.random.split(ts.key, 5)
-        episodes = rollouts(ts.agent, key_roll, True)
+        progress = jnp.minimum(ts.iteration / max(cfg.iterations - 1, 1), 1.0)
+        episodes = rollouts(ts.agent, key_roll, 1.0 - (1.0 - cfg.final_noise) * progress)
         sub_buffer = replay.add(ts.sub_buffer, flat(episodes.sub))
         meta_buffer = replay.add(ts.meta_buffer, flat(episodes.meta))
         move = ts.iteration >= cfg.actor_delay
@@ -123,7 +126,7 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
                 agent.meta, meta, meta_buffer, key_meta, cfg.meta_updates, move
             )
         state = AgentState(sub=sub, meta=meta)
-        greedy = agent.episode(state, reward_fn, x0, key_eval, False)
+        greedy = agent.episode(state, reward_fn, x0, key_eval, 0.0)
         metrics = {
             "explore_return": jnp.mean(jnp.sum(episodes.extrinsic, axis=-1)),
             "eval_return": jnp.sum(greedy.extrinsic),

@@ -32,8 +32,11 @@ class DMPConfig:
     """Spring constant."""
     D: float = 20.0
     """Damping (2 sqrt(K): critically damped)."""
-    formulation: str = "paper"
-    """'paper' ((g - x0) f), 'unscaled' or 'pastor'."""
+    formulation: str = "unscaled"
+    """'paper' ((g - x0) f), 'unscaled' or 'pastor'. The options use 'unscaled': when the
+    meta-controller moves a goal, the paper's (g - x0) scale multiplies the shape by the ratio of
+    amplitudes (5x for the first via-point here: a 0.69 m path with a 7 cm dip below the start,
+    against 0.38 m unscaled, measured with goals set to the via-points; docs/BENCHMARKS.md)."""
     min_amplitude: float = 0.01
     """Dimensions whose |g - x0| is below this [m] take a unit forcing scale."""
 
@@ -61,10 +64,10 @@ class ViaPointConfig:
     """Jittered copies of each option's samples in sub-actor pre-training."""
     task: ViaPointTask = ViaPointTask()
     dmp: DMPConfig = DMPConfig()
-    hierarchy: HierarchyConfig = HierarchyConfig()
-    sub: DDPGConfig = DDPGConfig()
-    meta: DDPGConfig = DDPGConfig(actor_lr=1e-3, batch_size=64)
-    train: TrainConfig = TrainConfig()
+    hierarchy: HierarchyConfig = HierarchyConfig(sub_noise=0.1)
+    sub: DDPGConfig = DDPGConfig(prior_weight=1.0)
+    meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64)
+    train: TrainConfig = TrainConfig(num_envs=64, meta_updates=32, actor_delay=30)
 
 
 def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool):
@@ -120,14 +123,14 @@ def make_run(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool):
             cfg.pretrain_iters,
         )
         state = trainer.init(key_init, sub_actor, meta_actor)
-        pre = agent.episode(state.agent, trainer_reward(cfg, goal), x0, key_init, False)
+        pre = agent.episode(state.agent, trainer_reward(cfg, goal), x0, key_init, 0.0)
         return state, {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}, pre.positions
 
     init = jax.jit(jax.vmap(init_one))
     chunk = jax.jit(jax.vmap(trainer.chunk), donate_argnums=0)
 
     def evaluate(states):
-        one = lambda s: agent.episode(s.agent, trainer_reward(cfg, goal), x0, s.key, False)  # noqa: E731
+        one = lambda s: agent.episode(s.agent, trainer_reward(cfg, goal), x0, s.key, 0.0)  # noqa: E731
         return jax.jit(jax.vmap(one))(states)
 
     return agent, init, chunk, evaluate

@@ -1,0 +1,149 @@
+"""Speed of hdmpjax's compiled parts, compile time apart from run time.
+
+``python experiments/benchmark.py [--out runs/bench.json] [--batches 1 64 1024]``
+
+* ``dmp``: one 201-step, 3-D DMP rollout (normalised RBFs, 50 basis functions; and the 3 x 32
+  MLP forcing term) per goal, ``jit(vmap(rollout))`` over a batch of goals; rollouts/s.
+* ``numpy_reference``: the same integrator as a plain NumPy loop, one rollout at a time (what a
+  user of today's DMP libraries gets), measured in the same run as the baseline.
+
+Timing follows mjx's testspeed: compile with ``jit(f).lower(...).compile()``, then the minimum over
+repeats of ``block_until_ready``. Results go to stdout and, with ``--out``, to JSON with the device
+and versions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hdmpjax import dmp
+from hdmpjax.demo.generators import poor_detour
+
+DT = 1.0 / 125.0
+
+
+def timed(fn, *args, repeats: int = 10) -> tuple[float, float]:
+    """(compile seconds, best run seconds) of ``jit(fn)(*args)``."""
+    t0 = time.perf_counter()
+    compiled = jax.jit(fn).lower(*args).compile()
+    compile_s = time.perf_counter() - t0
+    jax.block_until_ready(compiled(*args))
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(compiled(*args))
+        best = min(best, time.perf_counter() - t0)
+    return compile_s, best
+
+
+def bench_dmp(batches: list[int]) -> list[dict]:
+    demo = poor_detour(0).position
+    num_steps = demo.shape[0] - 1
+    system = dmp.DMPSystem()
+    rbf = dmp.fit_rbf(system, demo, DT, num_basis=50)
+    net, _ = jax.jit(lambda k: dmp.fit_mlp(k, system, demo, DT, num_iters=2000))(
+        jax.random.PRNGKey(0)
+    )
+    rows = []
+    for name, model in (("rbf50", rbf), ("mlp3x32", net)):
+
+        def rollouts(goals, model=model):
+            one = lambda g: dmp.rollout_task(  # noqa: E731
+                system, model.task.replace(g=g), model.forcing, num_steps, DT
+            )
+            return jax.vmap(one)(goals)
+
+        for batch in batches:
+            goals = model.task.g[None] + 0.05 * jax.random.normal(jax.random.PRNGKey(1), (batch, 3))
+            compile_s, run_s = timed(rollouts, goals)
+            rows.append(
+                dict(
+                    bench="dmp_rollout",
+                    forcing=name,
+                    batch=batch,
+                    steps=num_steps,
+                    compile_s=round(compile_s, 3),
+                    run_s=run_s,
+                    rollouts_per_s=batch / run_s,
+                )
+            )
+            print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def bench_numpy_reference(repeats: int = 20) -> dict:
+    """One rollout of the same RBF DMP in a plain NumPy loop (the baseline)."""
+    demo = poor_detour(0).position
+    system = dmp.DMPSystem()
+    rbf = dmp.fit_rbf(system, demo, DT, num_basis=50)
+    c, h = np.asarray(rbf.basis.centres), np.asarray(rbf.basis.widths)
+    w, x0, g = np.asarray(rbf.weights), np.asarray(rbf.task.x0), np.asarray(rbf.task.g)
+    tau, K, D, alpha = float(rbf.task.tau), system.K, system.D, system.alpha
+    num_steps = demo.shape[0] - 1
+
+    def rollout():
+        x, v, s = x0.copy(), np.zeros(3), 1.0
+        out = np.empty((num_steps + 1, 3))
+        out[0] = x
+        for n in range(num_steps):
+            psi = np.exp(-h * (s - c) ** 2)
+            f = w @ (s * psi / psi.sum())
+            v = v + DT / tau * (K * (g - x) - D * v + (g - x0) * f)
+            x = x + DT / tau * v
+            s = s * np.exp(-alpha * DT / tau)
+            out[n + 1] = x
+        return out
+
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        rollout()
+        best = min(best, time.perf_counter() - t0)
+    row = dict(bench="numpy_reference", batch=1, steps=num_steps, run_s=best, rollouts_per_s=1 / best)
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def environment() -> dict:
+    import flax
+    import optax
+
+    return dict(
+        device=jax.devices()[0].device_kind,
+        backend=jax.default_backend(),
+        jax=jax.__version__,
+        flax=flax.__version__,
+        optax=optax.__version__,
+        numpy=np.__version__,
+        python=platform.python_version(),
+        cpu_count=__import__("os").cpu_count(),
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024])
+    args = parser.parse_args()
+    env = environment()
+    print(json.dumps(env), flush=True)
+    rows = [bench_numpy_reference(), *bench_dmp(args.batches)]
+    ref = rows[0]["rollouts_per_s"]
+    for row in rows[1:]:
+        row["speedup_vs_numpy"] = row["rollouts_per_s"] / ref
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps({"environment": env, "results": rows}, indent=2))
+        print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,88 @@
+"""The via-point experiment end to end with a tiny budget, configs and checkpoints."""
+
+import csv
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from hdmpjax.overrides import ConfigError, apply_overrides, valid_keys
+from hdmpjax.training import checkpoint, runner
+from hdmpjax.training.viapoint import ViaPointConfig
+
+TINY = [
+    "seeds=2",
+    "pretrain_iters=300",
+    "goal_copies=2",
+    "train.num_envs=4",
+    "train.iterations=4",
+    "train.iterations_per_chunk=2",
+    "train.sub_updates=2",
+    "train.meta_updates=2",
+    "train.actor_delay=1",
+    "train.sub_buffer=2000",
+    "train.meta_buffer=200",
+]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    cfg = apply_overrides(ViaPointConfig(), TINY)
+    out = tmp_path_factory.mktemp("run")
+    return cfg, out, runner.run_viapoint(cfg, out)
+
+
+def test_run_directory_holds_config_metrics_checkpoints_and_summary(tiny_run):
+    cfg, out, summary = tiny_run
+    assert json.loads((out / "config.json").read_text())["train"]["iterations"] == 4
+    rows = list(csv.DictReader((out / "metrics.csv").open()))
+    assert len(rows) == 2 * cfg.train.iterations * cfg.seeds  # two agents
+    assert all(np.isfinite(float(r["eval_return"])) for r in rows)
+    for agent in ("hrl", "flat"):
+        assert len(summary[agent]["via1_dist_m"]) == cfg.seeds
+        assert (out / "checkpoints" / agent / str(cfg.train.iterations)).is_dir()
+    assert summary["environment"]["jax"] == jax.__version__
+
+
+def test_seeds_differ_and_results_are_finite(tiny_run):
+    _, _, summary = tiny_run
+    d1 = np.asarray(summary["hrl"]["via1_dist_m"])
+    assert np.all(np.isfinite(d1)) and d1[0] != d1[1]
+
+
+def test_pretrained_hrl_agent_reproduces_the_demo_before_rl(tiny_run):
+    """Even 300 Adam steps make the option-wise DMPs end near the demo's via-step positions."""
+    _, out, _ = tiny_run
+    data = np.load(out / "trajectories.npz")
+    err = np.linalg.norm(data["hrl_pretrained"][0] - data["demo"], axis=-1)
+    assert err[-1] < 0.02  # the destination is the demo's end
+
+
+def test_checkpoint_round_trip(tmp_path):
+    tree = {"a": np.arange(6.0).reshape(2, 3), "b": {"c": np.int32(7)}}
+    checkpoint.save(tmp_path / "ck", 3, tree)
+    back = checkpoint.restore(tmp_path / "ck", tree)
+    np.testing.assert_array_equal(back["a"], tree["a"])
+    assert int(back["b"]["c"]) == 7
+
+
+def test_missing_checkpoint_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        checkpoint.restore(tmp_path / "nothing", {"a": np.zeros(2)})
+
+
+def test_unknown_override_key_lists_valid_keys():
+    with pytest.raises(ConfigError, match="unknown config key 'train.iters'") as err:
+        apply_overrides(ViaPointConfig(), ["train.iters=3"])
+    assert "train.iterations" in str(err.value)
+
+
+def test_override_type_is_checked_and_coerced():
+    cfg = apply_overrides(ViaPointConfig(), ["sub.actor_lr=1", "hierarchy.hierarchical=False"])
+    assert cfg.sub.actor_lr == 1.0 and cfg.hierarchy.hierarchical is False
+    with pytest.raises(ConfigError, match="train.num_envs must be int"):
+        apply_overrides(ViaPointConfig(), ["train.num_envs=many"])
+    with pytest.raises(ConfigError, match="key=value"):
+        apply_overrides(ViaPointConfig(), ["seeds"])
+    assert "task.via_steps" in valid_keys(ViaPointConfig())
