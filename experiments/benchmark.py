@@ -21,7 +21,6 @@ import time
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from hdmpjax import dmp
@@ -107,7 +106,9 @@ def bench_numpy_reference(repeats: int = 20) -> dict:
         t0 = time.perf_counter()
         rollout()
         best = min(best, time.perf_counter() - t0)
-    row = dict(bench="numpy_reference", batch=1, steps=num_steps, run_s=best, rollouts_per_s=1 / best)
+    row = dict(
+        bench="numpy_reference", batch=1, steps=num_steps, run_s=best, rollouts_per_s=1 / best
+    )
     print(json.dumps(row), flush=True)
     return row
 
