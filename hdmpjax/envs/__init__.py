@@ -1,0 +1,11 @@
+"""Environments on MuJoCo MJX."""
+
+from hdmpjax.envs.ur3_pickplace import (
+    EnvState,
+    PickPlaceConfig,
+    UR3PickPlace,
+    default_config,
+    make_action,
+)
+
+__all__ = ["EnvState", "PickPlaceConfig", "UR3PickPlace", "default_config", "make_action"]

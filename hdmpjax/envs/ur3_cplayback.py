@@ -1,0 +1,57 @@
+"""Host-side oracle: play an end-effector reference through C MuJoCo with the env's own controller.
+
+Same MJCF, same IK and servo law as :class:`UR3PickPlace` (its ``joint_targets`` /
+``substep_ctrl``, jitted),
+but ``mujoco.mj_step`` for the physics, so full-length demos can be checked fast on CPU. Not
+jittable (a Python
+loop over control steps); for tests and benchmarks only.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+
+
+def playback(env: UR3PickPlace, actions: np.ndarray, object_pos: np.ndarray | None = None) -> dict:
+    """Runs actions (T, 8) from the home keyframe; returns per-step arrays.
+
+    Returns:
+      dict with tcp (T, 3) reached TCP, tcp_err (T,), ik_pos_err (T,), object_pos (T, 3),
+      object_upright (T,),
+      arm_force (T, 6) actuator forces at the last sub-step, nonfinite (bool).
+    """
+    m = env.mj_model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home"))
+    obj = np.asarray(env.config.object_pos if object_pos is None else object_pos)
+    d.qpos[env.object_qadr : env.object_qadr + 3] = obj
+    mujoco.mj_forward(m, d)
+    targets = jax.jit(env.joint_targets)
+    ctrl_fn = jax.jit(env.substep_ctrl)
+    q_ref = env.home_q
+    n = env.n_substeps
+    out = {
+        k: [] for k in ("tcp", "tcp_err", "ik_pos_err", "object_pos", "object_upright", "arm_force")
+    }
+    for a in np.asarray(actions):
+        res = targets(q_ref, jnp.asarray(a))
+        for s in range(n):
+            d.ctrl[:] = np.asarray(ctrl_fn(q_ref, res.q, (s + 1) / n, a[7]))
+            mujoco.mj_step(m, d)
+        q_ref = res.q
+        tcp = d.site_xpos[env.tcp_site].copy()
+        xq = d.xquat[env.object_body]
+        out["tcp"].append(tcp)
+        out["tcp_err"].append(np.linalg.norm(tcp - a[:3]))
+        out["ik_pos_err"].append(float(res.pos_err))
+        out["object_pos"].append(d.xpos[env.object_body].copy())
+        out["object_upright"].append(1.0 - 2.0 * (xq[1] ** 2 + xq[2] ** 2))
+        out["arm_force"].append(d.actuator_force[env.arm_act].copy())
+    result = {k: np.asarray(v) for k, v in out.items()}
+    result["nonfinite"] = not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+    return result

@@ -1,0 +1,133 @@
+"""UR3 pick-and-place: demos, the env's controller in C MuJoCo (full length), and the MJX env
+itself.
+
+MJX-JAX on CPU compiles the env step in ~60 s and runs ~600 physics steps/s, so the default run
+keeps one short
+vmapped MJX check (compiled once per module); the full-length MJX playback is marked slow.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hdmpjax.demo import ur3_demos as U
+from hdmpjax.envs import PickPlaceConfig, UR3PickPlace
+from hdmpjax.envs.ur3_cplayback import playback
+
+
+def _actions(demo, gripper=True):
+    grip = demo.gripper if gripper else np.zeros_like(demo.gripper)
+    return np.concatenate([demo.position, demo.orientation, grip[:, None]], axis=1)
+
+
+@pytest.fixture(scope="module")
+def env():
+    return UR3PickPlace()
+
+
+def test_demos_are_125hz_seven_variables_and_axis_aligned():
+    """Case-1 demo: 125 Hz, unit quaternions, e in [0, 1], every move either vertical or
+    horizontal."""
+    demo = U.pick_and_place()
+    np.testing.assert_allclose(np.diff(demo.time), 1 / 125)
+    np.testing.assert_allclose(np.linalg.norm(demo.orientation, axis=1), 1.0, atol=1e-9)
+    assert demo.gripper.min() == 0.0 and demo.gripper.max() == 1.0
+    v = np.diff(demo.position, axis=0)
+    moving = np.linalg.norm(v, axis=1) > 1e-7
+    vertical = np.linalg.norm(v[:, :2], axis=1) < 1e-9
+    horizontal = np.abs(v[:, 2]) < 1e-9
+    assert np.all(vertical[moving] | horizontal[moving])
+    assert vertical[moving].sum() > 100 and horizontal[moving].sum() > 100
+    # starts at the robot's home TCP; both cases and the V-A / V-B demos are distinct
+    np.testing.assert_allclose(demo.position[0], U.HOME_TCP)
+    demos = U.all_demos()
+    assert len(demos) == 4
+    assert not np.allclose(
+        demos["ur3_pickplace_case1"].position[400], demos["ur3_pickplace_case2"].position[400]
+    )
+
+
+def test_demo_seed_changes_timing_only_when_jittered():
+    a, b = U.pick_and_place(seed=0), U.pick_and_place(seed=1)
+    np.testing.assert_array_equal(a.position, b.position)
+    c = U.pick_and_place(seed=1, time_jitter=0.1)
+    assert c.num_samples != a.num_samples
+    np.testing.assert_allclose(c.position[-1], a.position[-1])
+
+
+@pytest.mark.parametrize("case", [1, 2])
+def test_c_mujoco_playback_places_object_on_shelf(case):
+    """Env controller (IK + servo law) on C MuJoCo, same MJCF: placed upright within 2 cm,
+    tracking tight."""
+    obj = U.OBJECT_CASE1 if case == 1 else U.OBJECT_CASE2
+    yaw = U.CASE1_YAW if case == 1 else U.CASE2_YAW
+    env = UR3PickPlace(PickPlaceConfig(object_pos=tuple(obj)))
+    r = playback(env, _actions(U.pick_and_place(obj, yaw=yaw)))
+    assert not r["nonfinite"]
+    assert np.linalg.norm(r["object_pos"][-1] - U.PLACE_TARGET) < 0.02
+    assert r["object_upright"][-1] > 0.985
+    assert r["tcp_err"].mean() <= 5e-3 and r["tcp_err"].max() <= 15e-3  # measured 0.18 / 0.45 mm
+    assert (np.abs(r["arm_force"]) <= np.array([56, 56, 28, 12, 12, 12]) + 1e-6).all()
+
+
+def test_c_mujoco_playback_open_gripper_leaves_object_on_floor(env):
+    r = playback(env, _actions(U.pick_and_place(), gripper=False))
+    np.testing.assert_allclose(r["object_pos"][-1], U.OBJECT_CASE1, atol=0.01)
+    assert np.linalg.norm(r["object_pos"][-1] - U.PLACE_TARGET) > 0.3
+
+
+# ------------------------------------------------------------------------------- MJX
+
+
+@pytest.fixture(scope="module")
+def mjx_rollout(env):
+    """jit(vmap(reset + scan(step))) over episodes; compiled once, reused by the MJX tests."""
+
+    def episode(key, actions):
+        state = env.reset(key)
+
+        def body(s, a):
+            s = env.step(s, a)
+            return s, (s.metrics, s.q_ref)
+
+        return jax.lax.scan(body, state, actions)
+
+    return jax.jit(jax.vmap(episode))
+
+
+@pytest.mark.mjx
+def test_mjx_env_short_vmapped_rollout(env, mjx_rollout):
+    """2 episodes x 40 control steps (0.32 s) of the case-1 demo: finite, tracked, IK unclamped,
+    object still."""
+    acts = jnp.asarray(_actions(U.pick_and_place())[:40])
+    keys = jax.random.split(jax.random.PRNGKey(0), 2)
+    state, (metrics, q_ref) = mjx_rollout(keys, jnp.stack([acts, acts]))
+    assert state.data.qpos.shape == (2, env.mj_model.nq)
+    assert float(metrics["nonfinite"].max()) == 0.0
+    assert float(metrics["ik_clamped"].max()) == 0.0
+    assert float(metrics["tcp_err"].max()) < 5e-3
+    np.testing.assert_allclose(
+        np.asarray(metrics["object_pos"][:, -1]), [U.OBJECT_CASE1] * 2, atol=2e-3
+    )
+    assert float(metrics["on_shelf"].max()) == 0.0
+    # vmap == separate episodes with the same inputs
+    np.testing.assert_allclose(np.asarray(q_ref[0]), np.asarray(q_ref[1]), atol=1e-6)
+
+
+@pytest.mark.mjx
+@pytest.mark.slow
+def test_mjx_env_full_case1_playback(env, mjx_rollout):
+    """Full case-1 demo in MJX: grasped during transport, placed upright within 2 cm; open
+    gripper: stays."""
+    demo = U.pick_and_place()
+    acts = jnp.stack([jnp.asarray(_actions(demo)), jnp.asarray(_actions(demo, gripper=False))])
+    _, (metrics, _) = mjx_rollout(jax.random.split(jax.random.PRNGKey(1), 2), acts)
+    err = np.asarray(metrics["tcp_err"][0])
+    assert err.mean() <= 5e-3 and err.max() <= 15e-3
+    assert float(metrics["on_shelf"][0, -1]) == 1.0
+    assert float(metrics["nonfinite"].max()) == 0.0
+    transport = (demo.time > 6.0) & (demo.time < 9.0)
+    assert float(np.asarray(metrics["grasped"][0])[transport].mean()) > 0.9
+    np.testing.assert_allclose(np.asarray(metrics["object_pos"][1, -1]), U.OBJECT_CASE1, atol=0.01)
+    assert float(metrics["on_shelf"][1, -1]) == 0.0
