@@ -3,7 +3,7 @@
 ``python experiments/benchmark.py [--out runs/bench.json] [--batches 1 64 1024]``
 
 * ``dmp``: one 201-step, 3-D DMP rollout (normalised RBFs, 50 basis functions; and the 3 x 32
-  MLP forcing term) per goal, ``jit(vmap(rollout))`` over a batch of goals; rollouts/s.
+  MLP forcing term) per (goal, duration), ``jit(vmap(rollout))`` over a batch; rollouts/s.
 * ``numpy_reference``: the same integrator as a plain NumPy loop, one rollout at a time (what a
   user of today's DMP libraries gets), measured in the same run as the baseline.
 
@@ -54,15 +54,19 @@ def bench_dmp(batches: list[int]) -> list[dict]:
     rows = []
     for name, model in (("rbf50", rbf), ("mlp3x32", net)):
 
-        def rollouts(goals, model=model):
-            one = lambda g: dmp.rollout_task(  # noqa: E731
-                system, model.task.replace(g=g), model.forcing, num_steps, DT
+        def rollouts(goals, taus, model=model):
+            one = lambda g, tau: dmp.rollout_task(  # noqa: E731
+                system, model.task.replace(g=g, tau=tau), model.forcing, num_steps, DT
             )
-            return jax.vmap(one)(goals)
+            return jax.vmap(one)(goals, taus)
 
         for batch in batches:
-            goals = model.task.g[None] + 0.05 * jax.random.normal(jax.random.PRNGKey(1), (batch, 3))
-            compile_s, run_s = timed(rollouts, goals)
+            key_goal, key_tau = jax.random.split(jax.random.PRNGKey(batch))
+            goals = model.task.g[None] + 0.05 * jax.random.normal(key_goal, (batch, 3))
+            # Each rollout gets its own duration, so its phases (and forcing terms) differ: with
+            # a shared tau XLA would compute f(s_n) once for the whole batch.
+            taus = model.task.tau * jax.random.uniform(key_tau, (batch,), minval=0.8, maxval=1.2)
+            compile_s, run_s = timed(rollouts, goals, taus)
             rows.append(
                 dict(
                     bench="dmp_rollout",

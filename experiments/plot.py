@@ -26,9 +26,15 @@ def plot_viapoint(run: Path) -> list[Path]:
             ax.plot(
                 *traj.T, color=style, alpha=0.7, lw=1, label=f"{name.upper()}" if i == 0 else None
             )
-    for p in summary["via_points"]:
-        ax.scatter(*p, color="tab:green", s=60, marker="o")
-    ax.scatter(*data["demo"][-1], color="k", s=60, marker="x")
+    for i, p in enumerate(summary["via_points"]):
+        ax.scatter(*p, color="tab:green", s=60, marker="o", label="via-points" if i == 0 else None)
+    ax.scatter(*data["demo"][0], color="k", s=40, marker="o", label="start")
+    ax.scatter(*data["demo"][-1], color="k", s=60, marker="x", label="goal")
+    points = np.concatenate([data["demo"], *data["hrl"], *data["flat"]])
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre, half = (lo + hi) / 2, (hi - lo).max() / 2 + 0.01
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+        setter(c - half, c + half)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")

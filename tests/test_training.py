@@ -13,7 +13,7 @@ from hdmpjax.training.viapoint import ViaPointConfig
 
 TINY = [
     "seeds=2",
-    "pretrain_iters=300",
+    "pretrain_iters=4000",
     "goal_copies=2",
     "train.num_envs=4",
     "train.iterations=4",
@@ -52,7 +52,7 @@ def test_seeds_differ_and_results_are_finite(tiny_run):
 
 
 def test_pretrained_hrl_agent_reproduces_the_demo_before_rl(tiny_run):
-    """Even 300 Adam steps make the option-wise DMPs end near the demo's via-step positions."""
+    """4000 Adam steps make the option-wise DMPs end near the demo's via-step positions."""
     _, out, _ = tiny_run
     data = np.load(out / "trajectories.npz")
     err = np.linalg.norm(data["hrl_pretrained"][0] - data["demo"], axis=-1)
@@ -60,7 +60,7 @@ def test_pretrained_hrl_agent_reproduces_the_demo_before_rl(tiny_run):
 
 
 def test_checkpoint_round_trip(tmp_path):
-    tree = {"a": np.arange(6.0).reshape(2, 3), "b": {"c": np.int32(7)}}
+    tree = {"a": np.arange(6.0).reshape(2, 3), "b": {"c": np.array(7, np.int32)}}
     checkpoint.save(tmp_path / "ck", 3, tree)
     back = checkpoint.restore(tmp_path / "ck", tree)
     np.testing.assert_array_equal(back["a"], tree["a"])

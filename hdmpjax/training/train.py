@@ -29,7 +29,7 @@ class TrainConfig:
 
     num_envs: int = 32
     """Episodes run in parallel per iteration."""
-    iterations: int = 300
+    iterations: int = 150
     """Training iterations (one batch of episodes each)."""
     iterations_per_chunk: int = 50
     """Iterations per compiled call; the host logs and checkpoints between calls."""
