@@ -1,0 +1,5 @@
+"""``python -m hdmpjax`` is the ``hdmpjax`` command."""
+
+from hdmpjax.cli import main
+
+main()

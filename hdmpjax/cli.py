@@ -1,0 +1,75 @@
+"""``hdmpjax`` command line: ``train EXP``, ``fit DEMO``, ``plot RUN``, ``bench``.
+
+``train`` and ``plot`` run the scripts under ``experiments/`` of a source checkout; ``fit`` works
+on any demonstration file (CSV or NPZ, see ``hdmpjax.demo``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import runpy
+import sys
+from pathlib import Path
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+
+
+def _script(name: str, argv: list[str]) -> None:
+    path = EXPERIMENTS / name
+    if not path.exists():
+        sys.exit(f"error: {path} not found; `{name}` needs a source checkout of hdmpjax")
+    sys.argv = [str(path), *argv]
+    runpy.run_path(str(path), run_name="__main__")
+
+
+def fit(args: argparse.Namespace) -> None:
+    """Fits a DMP to a demonstration and reports the reproduction error."""
+    from hdmpjax import dmp
+    from hdmpjax.demo import DemoError, load_demo
+
+    try:
+        demo = load_demo(args.demo)
+    except DemoError as err:
+        sys.exit(f"error: {err}")
+    demo = demo.resample(args.rate)
+    system = dmp.DMPSystem(formulation=args.formulation)
+    rbf = dmp.fit_rbf(system, demo.position, demo.dt, num_basis=args.basis)
+    path = dmp.rollout_task(system, rbf.task, rbf.forcing, demo.num_samples - 1, demo.dt)
+    report = {
+        "demo": str(args.demo),
+        "samples": demo.num_samples,
+        "rate_hz": args.rate,
+        "dims": demo.num_dims,
+        "formulation": args.formulation,
+        "basis": args.basis,
+        "rmse_m": dmp.rmse(path, demo.position),
+        "final_error_m": float(((path[-1] - demo.position[-1]) ** 2).sum() ** 0.5),
+    }
+    print(json.dumps(report, indent=1))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="hdmpjax", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    train = sub.add_parser("train", help="run an experiment (experiments/EXP.py)")
+    train.add_argument("rest", nargs=argparse.REMAINDER)
+    plot = sub.add_parser("plot", help="redraw a run directory's figures")
+    plot.add_argument("rest", nargs=argparse.REMAINDER)
+    bench = sub.add_parser("bench", help="run experiments/benchmark.py")
+    bench.add_argument("rest", nargs=argparse.REMAINDER)
+    fit_p = sub.add_parser("fit", help="fit a DMP to a demonstration file, report the error")
+    fit_p.add_argument("demo", type=Path)
+    fit_p.add_argument("--rate", type=float, default=125.0, help="resample to this rate [Hz]")
+    fit_p.add_argument("--basis", type=int, default=50, help="number of RBF basis functions")
+    fit_p.add_argument("--formulation", default="paper", choices=("paper", "unscaled", "pastor"))
+    args = parser.parse_args(argv)
+    if args.command == "fit":
+        fit(args)
+    else:
+        script = {"train": "train.py", "plot": "plot.py", "bench": "benchmark.py"}[args.command]
+        _script(script, args.rest)
+
+
+if __name__ == "__main__":
+    main()

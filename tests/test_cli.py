@@ -1,0 +1,30 @@
+"""The ``hdmpjax`` command line (in-process)."""
+
+import json
+
+import pytest
+
+from hdmpjax import cli
+
+
+def test_fit_reports_sub_millimetre_reproduction(capsys):
+    cli.main(["fit", "experiments/demos/example.csv"])
+    report = json.loads(capsys.readouterr().out)
+    assert report["samples"] == 201 and report["rmse_m"] < 1e-3
+
+
+def test_fit_bad_demo_exits_with_a_message_naming_the_problem(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x\n0,0\n0.1,nan\n0.2,0\n0.3,0\n0.4,0\n0.5,0\n")
+    with pytest.raises(SystemExit, match="NaN"):
+        cli.main(["fit", str(bad)])
+
+
+def test_unknown_experiment_is_named(monkeypatch):
+    with pytest.raises(SystemExit, match="unknown experiment 'nope'; available: viapoint"):
+        cli.main(["train", "nope"])
+
+
+def test_unknown_override_stops_before_compiling():
+    with pytest.raises(SystemExit, match="unknown config key 'train.bogus'"):
+        cli.main(["train", "viapoint", "--set", "train.bogus=1"])
