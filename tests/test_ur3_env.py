@@ -2,8 +2,8 @@
 itself.
 
 MJX-JAX on CPU compiles the env step in ~60 s and runs ~600 physics steps/s, so the default run
-keeps one short
-vmapped MJX check (compiled once per module); the full-length MJX playback is marked slow.
+keeps one short vmapped MJX check (compiled once per module); the full-length MJX playback is
+marked slow.
 """
 
 import jax

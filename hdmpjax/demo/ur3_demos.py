@@ -2,17 +2,13 @@
 wxyz), gripper e.
 
 Every segment is a minimum-jerk move (Flash & Hogan 1985), :math:`s(u) = 10u^3 - 15u^4 + 6u^5`,
-position
-interpolated linearly in s, orientation by slerp in s, gripper e (0 open, 1 closed) likewise.
-Scene numbers are
-those of mjcf/pickplace.xml (docs/PHYSICS.md): the tool stays horizontal with tool y = world +z
-(the cylinder's
-axis), its approach axis tool z is yawed by ``CASE1_YAW`` / ``CASE2_YAW`` at the object and by 0
-(+x) at the shelf.
+position interpolated linearly in s, orientation by slerp in s, gripper e (0 open, 1 closed)
+likewise. Scene numbers are those of mjcf/pickplace.xml (docs/PHYSICS.md): the tool stays
+horizontal with tool y = world +z (the cylinder's axis), its approach axis tool z is yawed by
+``CASE1_YAW`` / ``CASE2_YAW`` at the object and by 0 (+x) at the shelf.
 
 Run ``python -m hdmpjax.demo.ur3_demos [out_dir]`` to write the NPZ files (keys time, position,
-orientation,
-gripper) to experiments/demos/.
+orientation, gripper) to experiments/demos/.
 """
 
 from __future__ import annotations
@@ -114,9 +110,8 @@ def pick_and_place(
     """Paper V-C demo from horizontal and vertical moves only.
 
     home → over pre-grasp (horizontal) → down (vertical) → approach (horizontal) → close → lift
-    (vertical) →
-    transfer (horizontal, yaw turns to 0) → insert into the shelf along +x (horizontal) → open →
-    retreat (−x).
+    (vertical) → transfer (horizontal, yaw turns to 0) → insert into the shelf along +x
+    (horizontal) → open → retreat (−x).
     """
     rng = np.random.default_rng(seed)
     obj = np.asarray(object_pos, float)

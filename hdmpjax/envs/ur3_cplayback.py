@@ -1,10 +1,9 @@
 """Host-side oracle: play an end-effector reference through C MuJoCo with the env's own controller.
 
 Same MJCF, same IK and servo law as :class:`UR3PickPlace` (its ``joint_targets`` /
-``substep_ctrl``, jitted),
-but ``mujoco.mj_step`` for the physics, so full-length demos can be checked fast on CPU. Not
-jittable (a Python
-loop over control steps); for tests and benchmarks only.
+``substep_ctrl``, jitted), but ``mujoco.mj_step`` for the physics, so full-length demos can be
+checked fast on CPU. Not jittable (a Python loop over control steps); for tests and benchmarks
+only.
 """
 
 from __future__ import annotations
@@ -22,8 +21,7 @@ def playback(env: UR3PickPlace, actions: np.ndarray, object_pos: np.ndarray | No
 
     Returns:
       dict with tcp (T, 3) reached TCP, tcp_err (T,), ik_pos_err (T,), object_pos (T, 3),
-      object_upright (T,),
-      arm_force (T, 6) actuator forces at the last sub-step, nonfinite (bool).
+      object_upright (T,), arm_force (T, 6) actuator forces at the last sub-step, nonfinite (bool).
     """
     m = env.mj_model
     d = mujoco.MjData(m)

@@ -6,13 +6,11 @@ One environment; ``jax.vmap`` over episodes. The action is the end-effector refe
 
 Each control step solves damped-least-squares IK warm-started from the previous joint reference
 (hdmpjax.robot.kinematics.ik), then ``lax.scan``s the physics sub-steps with the joint reference
-interpolated
-linearly from q_ref to q_new and a velocity feed-forward through the position servo (shared/UR3.md
-§8):
+interpolated linearly from q_ref to q_new and a velocity feed-forward through the position servo
+(shared/UR3.md §8):
 
 .. math::  u_s = q_{ref} + \\tfrac{s+1}{n}(q_{new} - q_{ref}) + \\tfrac{k_v}{k_p}\\,\\dot q_{ff},
-\\qquad
-           \\dot q_{ff} = (q_{new} - q_{ref}) / \\Delta t_{ctrl}
+           \\qquad \\dot q_{ff} = (q_{new} - q_{ref}) / \\Delta t_{ctrl}
 
 so that the actuator force kp(u - q) - kv q̇ = kp(q_s - q) + kv(q̇_ff - q̇). The gripper target is
 e · 0.0425 m.

@@ -7,20 +7,17 @@ S9):
            T_{tcp} = R_z(\\pi)\\, A_1 \\cdots A_6 \\, T_z(d_{tcp})
 
 The leading :math:`R_z(\\pi)` maps UR's controller ``base`` frame (= DH frame 0) into ROS
-``base_link`` = MJCF
-world (S10, S11). ``d_tcp`` = 0.085 m is the gripper's TCP site along tool0 z (mjcf/ur3.xml).
-Quaternions are (w, x, y, z), Hamilton product.
+``base_link`` = MJCF world (S10, S11). ``d_tcp`` = 0.085 m is the gripper's TCP site along tool0 z
+(mjcf/ur3.xml). Quaternions are (w, x, y, z), Hamilton product.
 
 Inverse kinematics is damped least squares (Wampler 1986; Buss 2004, eq. 11), warm-started and run
-for a fixed
-number of iterations with ``lax.fori_loop``:
+for a fixed number of iterations with ``lax.fori_loop``:
 
 .. math::  \\Delta q = J^\\top (J J^\\top + \\lambda^2 I)^{-1} W e, \\qquad
            e = [\\,p^* - p;\\; w_r\\,\\mathrm{Log}(q^* \\otimes \\bar q)\\,]
 
 followed by clamping to the joint limits. Targets that cannot be reached give the least-squares
-pose; the result
-reports the residual and a ``clamped`` flag instead of NaN.
+pose; the result reports the residual and a ``clamped`` flag instead of NaN.
 """
 
 from typing import NamedTuple

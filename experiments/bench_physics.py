@@ -1,0 +1,184 @@
+"""Physics and control throughput of the UR3 pick-place env (MJX-JAX) vs batch size + C baseline.
+
+Timing follows the mjx ``testspeed`` / diffrax habit: compile measured apart from run time
+(``jax.jit(f).lower(...).compile()``), then the min over ``--repeats`` runs with
+``block_until_ready``.
+
+* ``physics``: ``lax.scan`` of ``vmap(mjx.step)``, controls held at the home keyframe (object
+  resting on the floor, 4 contacts active).
+* ``env``: ``lax.scan`` of ``vmap(env.step)`` over the first control steps of the case-1 demo
+  (IK + 4 sub-steps).
+* ``c_rollout``: ``mujoco.rollout`` of the same held-control physics, ``--threads`` MjData.
+
+Usage: ``python experiments/bench_physics.py --out runs/bench_cpu.json --batches 1 4 16 64``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from importlib import metadata
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+from mujoco import rollout as mj_rollout
+
+from hdmpjax.demo import ur3_demos
+from hdmpjax.envs import UR3PickPlace
+
+
+def _timed(f, args, repeats: int) -> tuple[float, float]:
+    """(compile seconds, min run seconds) of jit(f)(*args)."""
+    t0 = time.perf_counter()
+    compiled = jax.jit(f).lower(*args).compile()
+    t_compile = time.perf_counter() - t0
+    jax.block_until_ready(compiled(*args))  # warm-up
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(compiled(*args))
+        best = min(best, time.perf_counter() - t0)
+    return t_compile, best
+
+
+def bench_physics(env: UR3PickPlace, batch: int, nstep: int, repeats: int) -> dict:
+    """Held-control mjx.step throughput for one batch size."""
+    m = env.mjx_model
+    data = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), batch)).data
+
+    def run(d):
+        def body(d, _):
+            with jax.numpy_rank_promotion("allow"):
+                return jax.vmap(mjx.step, (None, 0))(m, d), None
+
+        return jax.lax.scan(body, d, length=nstep)[0].qpos
+
+    t_c, t_r = _timed(run, (data,), repeats)
+    return {"batch": batch, "nstep": nstep, "compile_s": t_c, "run_s": t_r,
+            "physics_steps_per_s": batch * nstep / t_r,
+            "realtime_factor": batch * nstep * env.mj_model.opt.timestep / t_r}  # fmt: skip
+
+
+def bench_env(env: UR3PickPlace, batch: int, nctrl: int, repeats: int) -> dict:
+    """env.step (IK + sub-steps) throughput on the first nctrl control steps of the case-1 demo."""
+    demo = ur3_demos.pick_and_place()
+    acts = np.concatenate([demo.position, demo.orientation, demo.gripper[:, None]], axis=1)[:nctrl]
+    acts = jnp.broadcast_to(jnp.asarray(acts, jnp.float32)[:, None], (nctrl, batch, 8))
+    state = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), batch))
+
+    def run(s, a):
+        s = jax.lax.scan(lambda s, a: (jax.vmap(env.step)(s, a), None), s, a)[0]
+        return s.metrics["tcp_err"], s.metrics["nonfinite"]
+
+    t_c, t_r = _timed(run, (state, acts), repeats)
+    err, bad = jax.device_get(run(state, acts))
+    return {"batch": batch, "nctrl": nctrl, "compile_s": t_c, "run_s": t_r,
+            "control_steps_per_s": batch * nctrl / t_r,
+            "physics_steps_per_s": batch * nctrl * env.n_substeps / t_r,
+            "final_tcp_err_max_m": float(np.max(err)), "nonfinite": float(np.max(bad))}  # fmt: skip
+
+
+def check_playback(env: UR3PickPlace) -> dict:
+    """Full case-1 demo and the same with the gripper never closing, run on this device."""
+    demo = ur3_demos.pick_and_place()
+    acts = np.concatenate([demo.position, demo.orientation, demo.gripper[:, None]], axis=1)
+    acts_open = acts.copy()
+    acts_open[:, 7] = 0.0
+    acts = jnp.asarray(np.stack([acts, acts_open], axis=1), jnp.float32)  # (T, 2, 8)
+    state = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 2))
+
+    def body(s, a):
+        s = jax.vmap(env.step)(s, a)
+        return s, s.metrics
+
+    def run(s, a):
+        return jax.lax.scan(body, s, a)[1]
+
+    t_c, t_r = _timed(run, (state, acts), 1)
+    m = jax.device_get(run(state, acts))
+    err = m["tcp_err"][:, 0]
+    return {"compile_s": t_c, "run_s": t_r, "tcp_err_mean_m": float(err.mean()),
+            "tcp_err_max_m": float(err.max()), "placed": float(m["on_shelf"][-1, 0]),
+            "object_final": m["object_pos"][-1, 0].tolist(),
+            "open_gripper_object_final": m["object_pos"][-1, 1].tolist(),
+            "open_gripper_placed": float(m["on_shelf"][-1, 1]),
+            "nonfinite": float(m["nonfinite"].max())}  # fmt: skip
+
+
+def bench_c(env: UR3PickPlace, batch: int, nstep: int, threads: int, repeats: int) -> dict:
+    """mujoco.rollout of the held-control physics with ``threads`` MjData (C MuJoCo baseline)."""
+    m = env.mj_model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.zeros(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state0, spec)
+    init = np.tile(state0, (batch, 1))
+    ctrl = np.tile(d.ctrl, (batch, nstep, 1))
+    datas = [mujoco.MjData(m) for _ in range(threads)]
+    mj_rollout.rollout(m, datas, init, ctrl)  # warm-up
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        mj_rollout.rollout(m, datas, init, ctrl)
+        best = min(best, time.perf_counter() - t0)
+    return {"batch": batch, "nstep": nstep, "threads": threads, "run_s": best,
+            "physics_steps_per_s": batch * nstep / best}  # fmt: skip
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--out", required=True)
+    p.add_argument("--batches", type=int, nargs="+", default=[1, 4, 16, 64])
+    p.add_argument("--nstep", type=int, default=100, help="physics steps per timed run")
+    p.add_argument("--nctrl", type=int, default=25, help="control steps per timed env run")
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--threads", type=int, default=os.cpu_count())
+    p.add_argument("--c-batch", type=int, default=256)
+    p.add_argument("--skip-env", action="store_true")
+    p.add_argument("--check", action="store_true", help="full case-1 playback on this device first")
+    args = p.parse_args()
+
+    env = UR3PickPlace()
+    dev = jax.devices()[0]
+    d0 = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 1)).data
+    result = {
+        "device_kind": dev.device_kind, "platform": dev.platform, "host": platform.node(),
+        "cpu_count": os.cpu_count(), "xla_flags": os.environ.get("XLA_FLAGS", ""),
+        "versions": {"jax": jax.__version__, "jaxlib": metadata.version("jaxlib"),
+                     "mujoco": mujoco.__version__, "mujoco_mjx": metadata.version("mujoco-mjx"),
+                     "python": platform.python_version()},
+        "model": {"nv": env.mj_model.nv, "timestep": env.mj_model.opt.timestep,
+                  "iterations": env.mj_model.opt.iterations,
+                  "ls_iterations": env.mj_model.opt.ls_iterations,
+                  "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
+                  "nefc": int(d0._impl.efc_J.shape[-2]),
+                  "n_substeps": env.n_substeps},
+        "args": vars(args), "physics": [], "env": [], "c_rollout": [],
+    }  # fmt: skip
+    if args.check:
+        result["check"] = check_playback(env)
+        print("check", result["check"], flush=True)
+    for b in args.batches:
+        result["physics"].append(bench_physics(env, b, args.nstep, args.repeats))
+        print("physics", result["physics"][-1], flush=True)
+        if not args.skip_env:
+            result["env"].append(bench_env(env, b, args.nctrl, args.repeats))
+            print("env", result["env"][-1], flush=True)
+        with open(args.out, "w") as f:
+            json.dump(result, f, indent=1)
+    for threads in sorted({1, args.threads}):
+        result["c_rollout"].append(bench_c(env, args.c_batch, args.nstep, threads, args.repeats))
+        print("c_rollout", result["c_rollout"][-1], flush=True)
+    with open(args.out, "w") as f:
+        json.dump(result, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
