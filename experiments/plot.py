@@ -64,11 +64,42 @@ def plot_viapoint(run: Path) -> list[Path]:
     return [out]
 
 
+def plot_reach(run: Path) -> list[Path]:
+    """Fig. 5: demonstration, pre-trained DMP and learned TCP paths (measured in MJX)."""
+    data = np.load(run / "trajectories.npz")
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(1, 1, 1, projection="3d")
+    ax.plot(*data["demo"].T, "k-", lw=2, label="demonstration")
+    ax.plot(*data["pretrained"][0].T, color="tab:gray", lw=1, ls="--", label="pre-trained DMP")
+    for i, path in enumerate(data["learned"]):
+        ax.plot(
+            *path.T, color="tab:blue", lw=1, alpha=0.8, label="learned (HRL)" if i == 0 else None
+        )
+    ax.scatter(*data["demo"][0], color="k", s=30, label="start")
+    ax.scatter(*data["demo"][-1], color="k", marker="x", s=60, label="goal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(fontsize=8)
+    ax.set_title("Improving a poor demonstration (Fig. 5), UR3 TCP in MJX")
+    out = run / "fig5_improve.png"
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return [out]
+
+
+def plot_run(run: Path) -> list[Path]:
+    """The figures of whichever experiment wrote ``run``."""
+    data = np.load(run / "trajectories.npz")
+    return plot_reach(run) if "learned" in data.files else plot_viapoint(run)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("run", type=Path)
     args = parser.parse_args()
-    for path in plot_viapoint(args.run):
+    for path in plot_run(args.run):
         print(path)
 
 

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-RUNNERS = {"viapoint": "run_viapoint"}
+RUNNERS = {"viapoint": "run_viapoint", "improve": "run_reach"}
 
 
 def load_config(name: str):
@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     from hdmpjax.overrides import ConfigError, apply_overrides
-    from hdmpjax.training import runner
+    from hdmpjax.training import reach, runner
 
     cfg = load_config(args.exp)
     try:
@@ -45,12 +45,14 @@ def main(argv: list[str] | None = None) -> None:
     except ConfigError as err:
         sys.exit(f"error: {err}")
     out = args.out or Path("runs") / f"{args.exp}-{time.strftime('%Y%m%d-%H%M%S')}"
-    summary = getattr(runner, RUNNERS[args.exp])(cfg, out)
+    module = reach if RUNNERS[args.exp] == "run_reach" else runner
+    summary = getattr(module, RUNNERS[args.exp])(cfg, out)
     sys.path.insert(0, str(HERE))
     import plot
 
-    figures = plot.plot_viapoint(out)
-    print(json.dumps({k: summary[k] for k in ("hrl", "flat") if k in summary}, indent=1))
+    figures = plot.plot_run(out)
+    shown = ("hrl", "flat", "demo", "pretrained", "learned")
+    print(json.dumps({k: summary[k] for k in shown if k in summary}, indent=1))
     print(f"run directory: {out}\nfigures: {', '.join(map(str, figures))}")
 
 

@@ -18,7 +18,7 @@ Everything here is written for one episode; ``vmap`` batches it.
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -70,7 +70,8 @@ class AgentState:
 class Episode(NamedTuple):
     sub: Transition  # leaves (T, ...)
     meta: Transition  # leaves (K, ...)
-    positions: Array  # (T + 1, D)
+    positions: Array  # (T + 1, D) measured by the plant (the DMP's own output without one)
+    references: Array  # (T + 1, D) the DMP's output
     goals: Array  # (K, D) goals chosen at the option starts
     extrinsic: Array  # (T,) extrinsic reward per step
 
@@ -85,6 +86,10 @@ class HierarchicalAgent(NamedTuple):
     dt: float
     scaled: Array  # (K, D) bool: option dimensions that take the (g - x0) forcing scale
     fixed_goal: Array  # (D,) goal of the flat agent
+    plant: Any = None
+    """Optional system that tracks the DMP's output: ``reset(key) -> state`` and
+    ``step(state, reference) -> (state, measured position)`` (e.g. the UR3 in MJX). Rewards are
+    computed on what it measures; without a plant the DMP output is the position."""
 
     def meta_obs(self, t: Array, x: Array, xd: Array) -> tuple[Array, Array]:
         """(actor, critic) observations of the meta-controller at step ``t``."""
@@ -106,7 +111,7 @@ class HierarchicalAgent(NamedTuple):
         rho = cfg.noise_correlation
 
         def body(carry, inputs):
-            x, xd, x_start, g, noise, key = carry
+            x, xd, x_start, g, noise, key, plant_state, measured = carry
             t, k, n, span = inputs
             key, key_goal, key_noise = jax.random.split(key, 3)
             meta_actor_obs, meta_obs = self.meta_obs(t, x, xd)
@@ -128,7 +133,12 @@ class HierarchicalAgent(NamedTuple):
             dmp = DMPState(x=x, v=tau * xd, s=s)
             nxt = transformation.step(self.system, x_start, g, tau, self.scaled[k], dmp, f, self.dt)
             x_next, xd_next = nxt.x, nxt.v / tau
-            r_ext = reward_fn(t + 1, x_next, xd_next)
+            if self.plant is None:
+                measured_next, measured_xd = x_next, xd_next
+            else:
+                plant_state, measured_next = self.plant.step(plant_state, x_next)
+                measured_xd = (measured_next - measured) / self.dt
+            r_ext = reward_fn(t + 1, measured_next, measured_xd)
             ending = n + 1 == span
             r_int = -(cfg.speed_weight * jnp.sum(xd_next**2) * self.dt)
             r_int = r_int - ending * cfg.goal_weight * jnp.linalg.norm(x_next - g)
@@ -142,13 +152,17 @@ class HierarchicalAgent(NamedTuple):
                 next_actor_obs=jnp.concatenate([nxt.s[None], g]),
                 next_obs=jnp.concatenate([nxt.s[None], g, x_next - g, xd_next]),
             )
-            out = (transition, meta_actor_obs, meta_obs, g, r_ext, x_next)
-            return (x_next, xd_next, x_start, g, noise, key), out
+            out = (transition, meta_actor_obs, meta_obs, g, r_ext, x_next, measured_next)
+            carry = (x_next, xd_next, x_start, g, noise, key, plant_state, measured_next)
+            return carry, out
 
-        init = (x0, jnp.zeros_like(x0), x0, x0, jnp.zeros_like(x0), key)
+        key, key_plant = jax.random.split(key)
+        plant_state = None if self.plant is None else self.plant.reset(key_plant)
+        zeros = jnp.zeros_like(x0)
+        init = (x0, zeros, x0, x0, zeros, key, plant_state, x0)
         inputs = (jnp.asarray(t_all), jnp.asarray(seg), jnp.asarray(local), jnp.asarray(length))
         (x_end, xd_end, *_), outs = jax.lax.scan(body, init, inputs)
-        sub, meta_actor_obs, meta_obs, goals, r_ext, xs = outs
+        sub, meta_actor_obs, meta_obs, goals, r_ext, xs, measured = outs
         final_actor_obs, final_obs = self.meta_obs(jnp.asarray(cfg.num_steps), x_end, xd_end)
         next_index = np.append(starts[1:], 0)
         is_last = jnp.asarray(np.arange(len(starts)) == len(starts) - 1)
@@ -165,7 +179,11 @@ class HierarchicalAgent(NamedTuple):
             next_actor_obs=pick(meta_actor_obs, final_actor_obs),
             next_obs=pick(meta_obs, final_obs),
         )
-        positions = jnp.concatenate([x0[None], xs], axis=0)
         return Episode(
-            sub=sub, meta=meta, positions=positions, goals=goals[starts], extrinsic=r_ext
+            sub=sub,
+            meta=meta,
+            positions=jnp.concatenate([x0[None], measured], axis=0),
+            references=jnp.concatenate([x0[None], xs], axis=0),
+            goals=goals[starts],
+            extrinsic=r_ext,
         )

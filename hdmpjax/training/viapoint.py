@@ -70,8 +70,12 @@ class ViaPointConfig:
     train: TrainConfig = TrainConfig(num_envs=64, meta_updates=32, actor_delay=30)
 
 
-def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool):
-    """The agent and its pre-training targets for a (T + 1, D) demonstration."""
+def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=None):
+    """The agent and its pre-training targets for a (T + 1, D) demonstration.
+
+    ``cfg.task`` provides ``segment_ends``, ``num_steps``, ``dt``, ``reward(goal, t, x, xd)`` and
+    ``distances(positions, goal)``; ``plant`` optionally tracks the DMP (``HierarchicalAgent``).
+    """
     system = cfg.dmp.system()
     ends = cfg.task.segment_ends if hierarchical else (cfg.task.num_steps,)
     hcfg = dataclasses.replace(cfg.hierarchy, segment_ends=ends, hierarchical=hierarchical)
@@ -93,13 +97,14 @@ def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool):
         dt=cfg.task.dt,
         scaled=targets.scaled,
         fixed_goal=jnp.asarray(demo[-1], jnp.float32),
+        plant=plant,
     )
     return agent, targets
 
 
-def make_run(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool):
+def make_run(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=None):
     """``init(keys) -> states`` and ``chunk(states) -> (states, metrics)``, both over seeds."""
-    agent, targets = build(cfg, demo, hierarchical)
+    agent, targets = build(cfg, demo, hierarchical, plant)
     goal = jnp.asarray(demo[-1], jnp.float32)
     x0 = jnp.asarray(demo[0], jnp.float32)
     trainer = make_trainer(

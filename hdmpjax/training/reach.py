@@ -1,0 +1,104 @@
+"""The UR3 reach experiments in MJX: ``improve`` (paper V-A, Fig. 5) and its run directory.
+
+The DMP (options picked by the meta-controller, forcing terms by the sub-controller) produces
+the TCP position reference; the UR3 in MJX tracks it through IK and its position servos, and
+the reward (eq. 5) is computed on the TCP that the physics measures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from hdmpjax.demo import ur3_demos
+from hdmpjax.overrides import to_dict
+from hdmpjax.rl.ddpg import DDPGConfig
+from hdmpjax.rl.hierarchical import HierarchyConfig
+from hdmpjax.tasks.reach import ReachTask, time_to_goal
+from hdmpjax.tasks.ur3_plant import make_plant
+from hdmpjax.training import checkpoint
+from hdmpjax.training.logging import CSVLog, Progress
+from hdmpjax.training.runner import environment
+from hdmpjax.training.train import TrainConfig
+from hdmpjax.training.viapoint import DMPConfig, ViaPointConfig, make_run
+
+DEMOS = {"detour": ur3_demos.detour_reach, "initial": ur3_demos.initial_reach}
+
+
+@dataclasses.dataclass(frozen=True)
+class ReachConfig(ViaPointConfig):
+    """The ``improve`` experiment; the training budget is a GPU one (CPU: override it down)."""
+
+    demo: str = "detour"
+    """Demonstration generator: 'detour' (V-A) or 'initial' (V-B)."""
+    physics: bool = True
+    """Track the DMP with the UR3 in MJX (False: the DMP output is the position)."""
+    task: ReachTask = ReachTask()
+    dmp: DMPConfig = DMPConfig()
+    hierarchy: HierarchyConfig = HierarchyConfig(sub_noise=0.1)
+    sub: DDPGConfig = DDPGConfig(prior_weight=1.0)
+    meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64)
+    train: TrainConfig = TrainConfig(
+        num_envs=1024, iterations=60, iterations_per_chunk=10, meta_updates=32, actor_delay=10
+    )
+    goal_margin: float = 0.05
+
+
+def run_reach(cfg: ReachConfig, out: Path) -> dict:
+    """Pre-trains on the demo, trains the hierarchical agent, writes the run directory."""
+    if cfg.demo not in DEMOS:
+        raise ValueError(f"unknown demo {cfg.demo!r}; choose from {sorted(DEMOS)}")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(to_dict(cfg), indent=2))
+    demo_full = DEMOS[cfg.demo](cfg.demo_seed)
+    demo = np.asarray(demo_full.position)
+    if demo.shape[0] - 1 != cfg.task.num_steps:
+        raise ValueError(
+            f"task.num_steps={cfg.task.num_steps} but the demo has {demo.shape[0] - 1}"
+        )
+    plant = make_plant(demo_full.orientation[0]) if cfg.physics else None
+    start = time.time()
+    _, init, chunk, evaluate = make_run(cfg, demo, True, plant)
+    states, _, pre_positions = init(jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds))
+    log, progress, done = CSVLog(out / "metrics.csv"), Progress(cfg.train.iterations, "hrl"), 0
+    for _ in range(cfg.train.num_chunks):
+        states, metrics = chunk(states)
+        metrics = jax.device_get(metrics)
+        log.write("hrl", done, metrics)
+        done += cfg.train.iterations_per_chunk
+        shown = ("goal_dist", "path_length", "eval_return")
+        progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
+    checkpoint.save(out / "checkpoints" / "hrl", done, states)
+    final = jax.device_get(evaluate(states))
+    learned = np.asarray(final.positions)
+    goal, dt = demo[-1], cfg.task.dt
+
+    def describe(paths):
+        paths = np.asarray(paths)
+        return {
+            "path_length_m": [
+                float(np.linalg.norm(np.diff(p, axis=0), axis=-1).sum()) for p in paths
+            ],
+            "time_to_goal_s": [time_to_goal(p, goal, dt, cfg.task.success_radius) for p in paths],
+            "final_dist_m": [float(np.linalg.norm(p[-1] - goal)) for p in paths],
+        }
+
+    summary = {
+        "environment": environment(),
+        "demo": describe(demo[None]),
+        "pretrained": describe(pre_positions),
+        "learned": describe(learned),
+        "wall_s": time.time() - start,
+        "episodes_per_s": cfg.train.iterations
+        * cfg.train.num_envs
+        * cfg.seeds
+        / (time.time() - start),
+    }
+    np.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, learned=learned)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
