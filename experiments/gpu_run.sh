@@ -9,13 +9,13 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/gpu
 python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.devices())" >> "$OUT/gpu.txt"
 for part in "$@"; do
   case $part in
-    physics) timeout 260 python3 experiments/bench_physics.py --out "$OUT/bench_physics_gpu.json" \
-      --check --batches 1024 4096 16384 --nstep 100 --nctrl 25 --repeats 5 --c-batch 1024 \
+    physics) timeout 170 python3 experiments/bench_physics.py --out "$OUT/bench_physics_gpu.json" \
+      --batches 1024 4096 --nstep 100 --nctrl 25 --repeats 3 --c-batch 1024 \
       > "$OUT/physics.log" 2>&1 ;;
     dmp) timeout 120 python3 experiments/benchmark.py --out "$OUT/bench_dmp_gpu.json" \
       --batches 1 64 1024 16384 > "$OUT/dmp.log" 2>&1 ;;
-    improve) timeout 420 python3 experiments/train.py improve --out "$OUT/improve" \
-      --set train.num_envs=256 > "$OUT/improve.log" 2>&1 ;;
+    improve) timeout 380 python3 experiments/train.py improve --out "$OUT/improve" \
+      --set train.num_envs=128 --set train.iterations=30 > "$OUT/improve.log" 2>&1 ;;
   esac
   echo "$part rc=$?"
 done

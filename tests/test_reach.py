@@ -1,0 +1,50 @@
+"""The ``improve`` (V-A) experiment's pieces: eq. 5 reward, time to goal, a tiny run."""
+
+import json
+
+import jax.numpy as jnp
+import numpy as np
+
+from hdmpjax.overrides import apply_overrides
+from hdmpjax.tasks.reach import ReachTask, time_to_goal
+from hdmpjax.training.reach import ReachConfig, run_reach
+
+
+def test_reward_prefers_the_shorter_path_to_the_same_end():
+    task = ReachTask(num_steps=2, dt=0.1, segment_ends=(2,))
+    goal = jnp.zeros(3)
+    slow = task.reward(goal, 1, jnp.ones(3), jnp.array([0.1, 0.0, 0.0]))
+    fast = task.reward(goal, 1, jnp.ones(3), jnp.array([1.0, 0.0, 0.0]))
+    assert float(slow) > float(fast)
+    # terminal: -10 |x - g| at the last step only
+    np.testing.assert_allclose(
+        float(task.reward(goal, 2, jnp.array([0.3, 0.4, 0.0]), jnp.zeros(3))), -5.0, atol=1e-5
+    )
+
+
+def test_time_to_goal_is_when_the_path_stays_inside():
+    path = np.array([[0.0], [0.5], [0.995], [1.2], [1.0], [1.001]])
+    assert time_to_goal(path, np.array([1.0]), 0.1, 0.01) == 0.4
+    assert time_to_goal(path[:4], np.array([1.0]), 0.1, 0.01) == float("inf")
+
+
+def test_tiny_improve_run_without_physics(tmp_path):
+    """The host loop end to end on CPU (the MJX plant is exercised on GPU; see docs)."""
+    cfg = apply_overrides(
+        ReachConfig(),
+        [
+            "seeds=1",
+            "physics=False",
+            "pretrain_iters=2000",
+            "goal_copies=1",
+            "train.num_envs=2",
+            "train.iterations=2",
+            "train.iterations_per_chunk=1",
+            "train.sub_buffer=2000",
+            "train.meta_buffer=100",
+        ],
+    )
+    summary = run_reach(cfg, tmp_path)
+    assert json.loads((tmp_path / "summary.json").read_text())["demo"]["path_length_m"][0] > 0.25
+    assert np.isfinite(summary["learned"]["final_dist_m"][0])
+    assert (tmp_path / "trajectories.npz").exists()
