@@ -40,9 +40,10 @@ PLACE_TARGET = np.array([0.34, 0.24, 0.19])
 """Object centre when standing on the board (board top 0.15 + half height 0.04)."""
 OBJECT_CASE1 = np.array([0.30, -0.20, 0.04])
 OBJECT_CASE2 = np.array([0.30, -0.12, 0.04])
-REACH_TARGET = np.array([0.30, -0.05, 0.25])
-"""V-B initial reach target; GENERALIZATION_TARGETS are the P1..P4 around it (all reachable,
-IK-checked)."""
+REACH_TARGET = np.array([0.22, -0.30, 0.22])
+"""V-B initial reach target; GENERALIZATION_TARGETS are the P1..P4 around it. Played open loop in
+C MuJoCo, the straight reach, the detour and P1..P4 track within 0.4 mm; the earlier target
+(0.30, -0.05, 0.25) drove wrist 1 into the shelf's right wall and top (6.5 cm short)."""
 GENERALIZATION_TARGETS = REACH_TARGET + np.array(
     [[0.05, 0.05, 0.0], [0.05, -0.05, 0.0], [-0.05, 0.05, 0.0], [-0.05, -0.05, 0.0]]
 )
