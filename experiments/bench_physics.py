@@ -50,7 +50,7 @@ def _timed(f, args, repeats: int) -> tuple[float, float]:
 def bench_physics(env: UR3PickPlace, batch: int, nstep: int, repeats: int) -> dict:
     """Held-control mjx.step throughput for one batch size."""
     m = env.mjx_model
-    data = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), batch)).data
+    data = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch)).data
 
     def run(d):
         def body(d, _):
@@ -70,7 +70,7 @@ def bench_env(env: UR3PickPlace, batch: int, nctrl: int, repeats: int) -> dict:
     demo = ur3_demos.pick_and_place()
     acts = np.concatenate([demo.position, demo.orientation, demo.gripper[:, None]], axis=1)[:nctrl]
     acts = jnp.broadcast_to(jnp.asarray(acts, jnp.float32)[:, None], (nctrl, batch, 8))
-    state = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), batch))
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
 
     def run(s, a):
         s = jax.lax.scan(lambda s, a: (jax.vmap(env.step)(s, a), None), s, a)[0]
@@ -91,7 +91,7 @@ def check_playback(env: UR3PickPlace) -> dict:
     acts_open = acts.copy()
     acts_open[:, 7] = 0.0
     acts = jnp.asarray(np.stack([acts, acts_open], axis=1), jnp.float32)  # (T, 2, 8)
-    state = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 2))
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), 2))
 
     def body(s, a):
         s = jax.vmap(env.step)(s, a)
@@ -147,7 +147,7 @@ def main() -> None:
 
     env = UR3PickPlace()
     dev = jax.devices()[0]
-    d0 = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(0), 1)).data
+    d0 = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), 1)).data
     result = {
         "device_kind": dev.device_kind, "platform": dev.platform, "host": platform.node(),
         "cpu_count": os.cpu_count(), "xla_flags": os.environ.get("XLA_FLAGS", ""),
