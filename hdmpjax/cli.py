@@ -1,7 +1,8 @@
 """``hdmpjax`` command line: ``train EXP``, ``fit DEMO``, ``plot RUN``, ``bench``.
 
 ``train`` and ``plot`` run the scripts under ``experiments/`` of a source checkout; ``fit`` works
-on any demonstration file (CSV or NPZ, see ``hdmpjax.demo``).
+on any demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``) or a UR RTDE recording
+(``hdmpjax.demo.rtde``, recognised by its ``actual_TCP_pose_0`` column).
 """
 
 from __future__ import annotations
@@ -27,9 +28,15 @@ def fit(args: argparse.Namespace) -> None:
     """Fits a DMP to a demonstration and reports the reproduction error."""
     from hdmpjax import dmp
     from hdmpjax.demo import DemoError, load_demo
+    from hdmpjax.demo.rtde import POSE_COLUMNS, load_rtde_csv
 
     try:
-        demo = load_demo(args.demo)
+        is_rtde = args.demo.suffix == ".csv" and args.demo.exists()
+        is_rtde = is_rtde and POSE_COLUMNS[0] in args.demo.open().readline()
+        if is_rtde:
+            demo = load_rtde_csv(args.demo, args.gripper_column, rate_hz=None)
+        else:
+            demo = load_demo(args.demo)
     except DemoError as err:
         sys.exit(f"error: {err}")
     demo = demo.resample(args.rate)
@@ -62,6 +69,7 @@ def main(argv: list[str] | None = None) -> None:
     fit_p.add_argument("demo", type=Path)
     fit_p.add_argument("--rate", type=float, default=125.0, help="resample to this rate [Hz]")
     fit_p.add_argument("--basis", type=int, default=50, help="number of RBF basis functions")
+    fit_p.add_argument("--gripper-column", default=None, help="gripper column of an RTDE CSV")
     fit_p.add_argument("--formulation", default="paper", choices=("paper", "unscaled", "pastor"))
     args = parser.parse_args(argv)
     if args.command == "fit":

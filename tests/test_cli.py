@@ -13,6 +13,12 @@ def test_fit_reports_sub_millimetre_reproduction(capsys):
     assert report["samples"] == 201 and report["rmse_m"] < 1e-3
 
 
+def test_fit_reads_an_rtde_recording(capsys):
+    cli.main(["fit", "experiments/demos/rtde_example.csv", "--gripper-column", "gripper"])
+    report = json.loads(capsys.readouterr().out)
+    assert report["samples"] == 401 and report["rmse_m"] < 1e-3
+
+
 def test_fit_bad_demo_exits_with_a_message_naming_the_problem(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("t,x\n0,0\n0.1,nan\n0.2,0\n0.3,0\n0.4,0\n0.5,0\n")
@@ -21,7 +27,7 @@ def test_fit_bad_demo_exits_with_a_message_naming_the_problem(tmp_path):
 
 
 def test_unknown_experiment_is_named(monkeypatch):
-    with pytest.raises(SystemExit, match="unknown experiment 'nope'; available: viapoint"):
+    with pytest.raises(SystemExit, match="unknown experiment 'nope'; available: improve, viapoint"):
         cli.main(["train", "nope"])
 
 

@@ -1,0 +1,118 @@
+"""UR RTDE recordings: import a TCP trajectory as a `Demonstration`, export one to stream back.
+
+UR's RTDE data recorder writes one row per controller cycle (125 Hz on CB3, 500 Hz on e-Series)
+with a ``timestamp`` column [s] and ``actual_TCP_pose_0 .. _5``: the TCP position [m] in the
+robot's base frame and its rotation as an axis-angle vector ``r = theta * u`` [rad]. Columns are
+space- or comma-separated (the recorder's default is a space). Other columns are ignored, except
+an optional gripper column that you name (values in [0, 1], 0 open).
+
+Rotation conversion (unit quaternion ``(w, x, y, z)``):
+
+    q = (cos(theta / 2), sin(theta / 2) u),     r = 2 atan2(|v|, w) v / |v|   (w >= 0)
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+
+import numpy as np
+
+from hdmpjax.demo.demonstration import DemoError, Demonstration, from_arrays
+
+TIME_COLUMN = "timestamp"
+POSE_COLUMNS = tuple(f"actual_TCP_pose_{i}" for i in range(6))
+
+
+def rotvec_to_quat(r: np.ndarray) -> np.ndarray:
+    """(..., 3) axis-angle vectors to (..., 4) unit quaternions (w, x, y, z)."""
+    r = np.asarray(r, np.float64)
+    theta = np.linalg.norm(r, axis=-1, keepdims=True)
+    half = 0.5 * theta
+    # sin(theta/2)/theta -> 1/2 - theta^2/48 as theta -> 0
+    scale = np.where(theta > 1e-8, np.sin(half) / np.maximum(theta, 1e-300), 0.5 - theta**2 / 48)
+    return np.concatenate([np.cos(half), scale * r], axis=-1)
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions (w, x, y, z) to (..., 3) axis-angle vectors with angle in [0, pi]."""
+    q = np.asarray(q, np.float64)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q = np.where(q[..., :1] < 0, -q, q)
+    w, v = q[..., :1], q[..., 1:]
+    s = np.linalg.norm(v, axis=-1, keepdims=True)
+    theta = 2.0 * np.arctan2(s, w)
+    scale = np.where(s > 1e-12, theta / np.maximum(s, 1e-300), 2.0)
+    return scale * v
+
+
+def _read_rows(path: Path) -> tuple[list[str], list[list[str]]]:
+    text = path.read_text()
+    lines = [line for line in text.splitlines() if line.strip()]
+    if not lines:
+        raise DemoError(f"{path}: empty file")
+    delimiter = "," if "," in lines[0] else None
+    split = (lambda s: next(csv.reader([s]))) if delimiter else str.split
+    header = [h.strip() for h in split(lines[0])]
+    return header, [split(line) for line in lines[1:]]
+
+
+def load_rtde_csv(
+    path: str | os.PathLike, gripper_column: str | None = None, rate_hz: float | None = 125.0
+) -> Demonstration:
+    """Reads an RTDE recording; returns a validated demonstration resampled to ``rate_hz``.
+
+    Raises:
+      DemoError: a missing file or column (named), a non-numeric cell (row named), or anything
+        `validate` rejects (NaN, too few samples, non-monotonic time, jumps of metres...).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise DemoError(f"no demonstration file at {path}")
+    header, rows = _read_rows(path)
+    wanted = (TIME_COLUMN, *POSE_COLUMNS) + ((gripper_column,) if gripper_column else ())
+    missing = [c for c in wanted if c not in header]
+    if missing:
+        raise DemoError(
+            f"{path}: missing RTDE column(s) {missing}; an RTDE TCP recording has "
+            f"{TIME_COLUMN!r} and {POSE_COLUMNS[0]!r}..{POSE_COLUMNS[-1]!r}; "
+            f"columns found: {header}"
+        )
+    index = [header.index(c) for c in wanted]
+    values = np.empty((len(rows), len(index)))
+    for r, row in enumerate(rows):
+        if len(row) != len(header):
+            raise DemoError(f"{path}: line {r + 2} has {len(row)} cells, the header {len(header)}")
+        try:
+            values[r] = [float(row[i]) for i in index]
+        except ValueError as err:
+            raise DemoError(f"{path}: line {r + 2}: non-numeric value ({err})") from None
+    time = values[:, 0] - values[0, 0] if len(values) else values[:, 0]
+    pose = values[:, 1:7]
+    if not np.all(np.isfinite(pose)):
+        row = int(np.nonzero(~np.all(np.isfinite(pose), axis=1))[0][0])
+        raise DemoError(f"{path}: NaN or inf in the TCP pose at line {row + 2}")
+    gripper = values[:, 7] if gripper_column else None
+    demo = from_arrays(time, pose[:, :3], rotvec_to_quat(pose[:, 3:]), gripper)
+    return demo.resample(rate_hz) if rate_hz else demo
+
+
+def save_rtde_csv(demo: Demonstration, path: str | os.PathLike, gripper_column: str = "gripper"):
+    """Writes ``demo`` in the RTDE recorder's columns (space-separated), e.g. to stream with servoL.
+
+    The demonstration needs 3-D positions and an orientation.
+    """
+    if demo.num_dims != 3 or demo.orientation is None:
+        raise DemoError("an RTDE pose needs 3-D positions and an orientation (quaternions)")
+    rotvec = quat_to_rotvec(demo.orientation)
+    columns = [TIME_COLUMN, *POSE_COLUMNS]
+    data = [demo.time[:, None], demo.position, rotvec]
+    if demo.gripper is not None:
+        columns.append(gripper_column)
+        data.append(demo.gripper[:, None])
+    table = np.concatenate(data, axis=1)
+    with Path(path).open("w") as fh:
+        fh.write(" ".join(columns) + "\n")
+        for row in table:
+            fh.write(" ".join(repr(float(v)) for v in row) + "\n")
