@@ -23,6 +23,15 @@ def save(directory: str | Path, step: int, state: Any, keep: int = 3) -> Path:
     return directory / str(step)
 
 
+def latest_step(directory: str | Path) -> int | None:
+    """The newest complete step in ``directory`` (None if there is none)."""
+    directory = Path(directory).absolute()
+    if not directory.exists():
+        return None
+    with ocp.CheckpointManager(directory) as manager:
+        return manager.latest_step()
+
+
 def restore(directory: str | Path, like: Any, step: int | None = None) -> Any:
     """Reads step ``step`` (default: the latest) into the structure of ``like``."""
     directory = Path(directory).absolute()

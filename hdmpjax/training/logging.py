@@ -16,6 +16,19 @@ class CSVLog:
     def __init__(self, path: Path):
         self.path = path
         self._fields: list[str] | None = None
+        if path.exists():
+            with path.open() as fh:
+                self._fields = next(csv.reader(fh), None)
+
+    def drop_after(self, agent: str, iteration: int) -> None:
+        """Removes ``agent``'s rows from ``iteration`` on (written after the last checkpoint)."""
+        if not self.path.exists():
+            return
+        with self.path.open() as fh:
+            rows = list(csv.reader(fh))
+        keep = [r for r in rows[1:] if not (r[1] == agent and int(r[0]) >= iteration)]
+        with self.path.open("w", newline="") as fh:
+            csv.writer(fh).writerows([rows[0], *keep])
 
     def write(self, agent: str, first_iteration: int, metrics: dict[str, np.ndarray]) -> None:
         """``metrics`` leaves have shape (seeds, iterations)."""

@@ -35,10 +35,54 @@ def environment() -> dict:
     }
 
 
-def run_viapoint(cfg: ViaPointConfig, out: Path) -> dict:
-    """Trains HRL and flat DDPG on ``cfg.seeds`` seeds each; writes the run directory ``out``."""
+class ResumeError(ValueError):
+    """A run directory cannot be resumed (missing, or written with another config)."""
+
+
+def prepare_run_dir(cfg, out: Path, resume: bool) -> None:
+    """Writes ``config.json``; on resume checks it equals ``cfg`` instead."""
+    text = json.dumps(to_dict(cfg), indent=2)
+    if resume:
+        saved = out / "config.json"
+        if not saved.exists():
+            raise ResumeError(f"cannot resume {out}: it has no config.json")
+        if json.loads(saved.read_text()) != json.loads(text):
+            raise ResumeError(f"cannot resume {out}: its config.json differs from this config")
+        return
+    if (out / "checkpoints").exists():
+        raise ResumeError(f"{out} already holds a run: resume it or choose another --out")
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(to_dict(cfg), indent=2))
+    (out / "config.json").write_text(text)
+
+
+def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bool, shown):
+    """The host loop of one agent: compiled chunks, CSV rows, a checkpoint after every chunk.
+
+    With ``resume`` the latest complete checkpoint is restored and the rows logged after it are
+    dropped, so a run killed at any point continues bit-identically (the PRNG key is carried).
+    """
+    keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
+    states, pre_losses, pre_positions = init(keys)
+    directory = out / "checkpoints" / name
+    done = 0
+    if resume and checkpoint.latest_step(directory) is not None:
+        done = checkpoint.latest_step(directory)
+        states = checkpoint.restore(directory, states, done)
+        log.drop_after(name, done)
+    progress = Progress(cfg.train.iterations, name)
+    while done < cfg.train.num_chunks * cfg.train.iterations_per_chunk:
+        states, metrics = chunk(states)
+        metrics = jax.device_get(metrics)
+        log.write(name, done, metrics)
+        done += cfg.train.iterations_per_chunk
+        checkpoint.save(directory, done, states, keep=2)
+        progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
+    return states, pre_losses, pre_positions
+
+
+def run_viapoint(cfg: ViaPointConfig, out: Path, resume: bool = False) -> dict:
+    """Trains HRL and flat DDPG on ``cfg.seeds`` seeds each; writes the run directory ``out``."""
+    prepare_run_dir(cfg, out, resume)
     demo = viapoint_line(cfg.demo_seed).position
     log = CSVLog(out / "metrics.csv")
     summary: dict = {"environment": environment(), "via_points": cfg.task.via_points}
@@ -47,18 +91,10 @@ def run_viapoint(cfg: ViaPointConfig, out: Path) -> dict:
     for name, hierarchical in (("hrl", True), ("flat", False)):
         t0 = time.time()
         _, init, chunk, evaluate = make_run(cfg, demo, hierarchical)
-        keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
-        states, pre_losses, pre_positions = init(keys)
-        progress = Progress(cfg.train.iterations, name)
-        done = 0
-        for _ in range(cfg.train.num_chunks):
-            states, metrics = chunk(states)
-            metrics = jax.device_get(metrics)
-            log.write(name, done, metrics)
-            done += cfg.train.iterations_per_chunk
-            keys_shown = ("via1_dist", "via2_dist", "goal_dist", "eval_return")
-            progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in keys_shown})
-        checkpoint.save(out / "checkpoints" / name, done, states)
+        shown = ("via1_dist", "via2_dist", "goal_dist", "eval_return")
+        states, pre_losses, pre_positions = train_chunks(
+            cfg, out, name, init, chunk, log, resume, shown
+        )
         final = jax.device_get(evaluate(states))
         positions = np.asarray(final.positions)
         trajectories[name] = positions
