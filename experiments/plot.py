@@ -89,9 +89,36 @@ def plot_reach(run: Path) -> list[Path]:
     return [out]
 
 
+def plot_generalize(run: Path) -> list[Path]:
+    """Fig. 6: the demonstration and the learned TCP paths to the new targets P1..P4."""
+    data = np.load(run / "trajectories.npz")
+    summary = json.loads((run / "summary.json").read_text())
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(1, 1, 1, projection="3d")
+    ax.plot(*data["demo"].T, "k-", lw=2, label="demonstration")
+    colours = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+    for i, (name, info) in enumerate(summary["targets"].items()):
+        colour = colours[i % len(colours)]
+        for j, path in enumerate(data[name]):
+            ax.plot(*path.T, color=colour, lw=1, alpha=0.8, label=name if j == 0 else None)
+        ax.scatter(*info["target"], color=colour, marker="x", s=60)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(fontsize=8)
+    ax.set_title("Generalisation to new targets (Fig. 6)")
+    out = run / "fig6_generalize.png"
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return [out]
+
+
 def plot_run(run: Path) -> list[Path]:
     """The figures of whichever experiment wrote ``run``."""
     data = np.load(run / "trajectories.npz")
+    if "P1" in data.files:
+        return plot_generalize(run)
     return plot_reach(run) if "learned" in data.files else plot_viapoint(run)
 
 

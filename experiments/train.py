@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-RUNNERS = {"viapoint": "run_viapoint", "improve": "run_reach"}
+RUNNERS = {"viapoint": "run_viapoint", "improve": "run_reach", "generalize": "run_generalize"}
 
 
 def load_config(name: str):
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     from hdmpjax.overrides import ConfigError, apply_overrides
-    from hdmpjax.training import reach, runner
+    from hdmpjax.training import generalize, reach, runner
 
     if args.resume is not None:
         record = args.resume / "run.json"
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> None:
         out.mkdir(parents=True, exist_ok=True)
         record = {"experiment": args.exp, "overrides": args.overrides}
         (out / "run.json").write_text(json.dumps(record))
-    module = reach if RUNNERS[args.exp] == "run_reach" else runner
+    module = {"run_reach": reach, "run_generalize": generalize}.get(RUNNERS[args.exp], runner)
     if resume and RUNNERS[args.exp] != "run_viapoint":
         sys.exit(f"error: --resume is implemented for viapoint only, not {args.exp}")
     try:
@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> None:
     import plot
 
     figures = plot.plot_run(out)
-    shown = ("hrl", "flat", "demo", "pretrained", "learned")
+    shown = ("hrl", "flat", "demo", "pretrained", "learned", "targets")
     print(json.dumps({k: summary[k] for k in shown if k in summary}, indent=1))
     print(f"run directory: {out}\nfigures: {', '.join(map(str, figures))}")
 

@@ -48,3 +48,28 @@ def test_tiny_improve_run_without_physics(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["demo"]["path_length_m"][0] > 0.25
     assert np.isfinite(summary["learned"]["final_dist_m"][0])
     assert (tmp_path / "trajectories.npz").exists()
+
+
+def test_tiny_generalize_run_moves_the_goal_toward_a_new_target(tmp_path):
+    """Without physics, 30 iterations bring the DMP from ~6 cm to within 2 cm of a new target."""
+    from hdmpjax.training.generalize import GeneralizeConfig, run_generalize
+
+    cfg = apply_overrides(
+        GeneralizeConfig(),
+        [
+            "seeds=1",
+            "physics=False",
+            "pretrain_iters=3000",
+            "goal_copies=1",
+            "train.num_envs=4",
+            "train.iterations=30",
+            "train.iterations_per_chunk=30",
+            "train.actor_delay=5",
+            "train.sub_buffer=20000",
+            "train.meta_buffer=1000",
+            "targets=((0.27, -0.25, 0.22),)",
+        ],
+    )
+    summary = run_generalize(cfg, tmp_path)["targets"]["P1"]
+    assert summary["pretrained_dist_m"] > 0.05
+    assert summary["final_dist_m"][0] < 0.02

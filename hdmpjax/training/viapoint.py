@@ -105,7 +105,8 @@ def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=None)
 def make_run(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=None):
     """``init(keys) -> states`` and ``chunk(states) -> (states, metrics)``, both over seeds."""
     agent, targets = build(cfg, demo, hierarchical, plant)
-    goal = jnp.asarray(demo[-1], jnp.float32)
+    target = getattr(cfg.task, "target", None)  # a new goal (V-B), else the demo's end
+    goal = jnp.asarray(demo[-1] if target is None else target, jnp.float32)
     x0 = jnp.asarray(demo[0], jnp.float32)
     trainer = make_trainer(
         agent,
