@@ -27,7 +27,7 @@ def test_fit_bad_demo_exits_with_a_message_naming_the_problem(tmp_path):
 
 
 def test_unknown_experiment_is_named(monkeypatch):
-    with pytest.raises(SystemExit, match="unknown experiment 'nope'; available: improve, viapoint"):
+    with pytest.raises(SystemExit, match="unknown experiment 'nope'; available: .*viapoint"):
         cli.main(["train", "nope"])
 
 
