@@ -26,25 +26,12 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+from benchmark import timed  # experiments/benchmark.py: compile apart, best of repeats
 from mujoco import mjx
 from mujoco import rollout as mj_rollout
 
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs import UR3PickPlace
-
-
-def _timed(f, args, repeats: int) -> tuple[float, float]:
-    """(compile seconds, min run seconds) of jit(f)(*args)."""
-    t0 = time.perf_counter()
-    compiled = jax.jit(f).lower(*args).compile()
-    t_compile = time.perf_counter() - t0
-    jax.block_until_ready(compiled(*args))  # warm-up
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(compiled(*args))
-        best = min(best, time.perf_counter() - t0)
-    return t_compile, best
 
 
 def bench_physics(env: UR3PickPlace, batch: int, nstep: int, repeats: int) -> dict:
@@ -59,7 +46,7 @@ def bench_physics(env: UR3PickPlace, batch: int, nstep: int, repeats: int) -> di
 
         return jax.lax.scan(body, d, length=nstep)[0].qpos
 
-    t_c, t_r = _timed(run, (data,), repeats)
+    t_c, t_r = timed(run, data, repeats=repeats)
     return {"batch": batch, "nstep": nstep, "compile_s": t_c, "run_s": t_r,
             "physics_steps_per_s": batch * nstep / t_r,
             "realtime_factor": batch * nstep * env.mj_model.opt.timestep / t_r}  # fmt: skip
@@ -76,7 +63,7 @@ def bench_env(env: UR3PickPlace, batch: int, nctrl: int, repeats: int) -> dict:
         s = jax.lax.scan(lambda s, a: (jax.vmap(env.step)(s, a), None), s, a)[0]
         return s.metrics["tcp_err"], s.metrics["nonfinite"]
 
-    t_c, t_r = _timed(run, (state, acts), repeats)
+    t_c, t_r = timed(run, state, acts, repeats=repeats)
     err, bad = jax.device_get(run(state, acts))
     return {"batch": batch, "nctrl": nctrl, "compile_s": t_c, "run_s": t_r,
             "control_steps_per_s": batch * nctrl / t_r,
@@ -100,7 +87,7 @@ def check_playback(env: UR3PickPlace) -> dict:
     def run(s, a):
         return jax.lax.scan(body, s, a)[1]
 
-    t_c, t_r = _timed(run, (state, acts), 1)
+    t_c, t_r = timed(run, state, acts, repeats=1)
     m = jax.device_get(run(state, acts))
     err = m["tcp_err"][:, 0]
     return {"compile_s": t_c, "run_s": t_r, "tcp_err_mean_m": float(err.mean()),

@@ -64,6 +64,19 @@ def plot_viapoint(run: Path) -> list[Path]:
     return [out]
 
 
+def _save_3d(fig, ax, title: str, out: Path) -> Path:
+    """Labels a 3-D path figure in metres, writes it to ``out`` and closes it."""
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
 def plot_reach(run: Path) -> list[Path]:
     """Fig. 5: demonstration, pre-trained DMP and learned TCP paths (measured in MJX)."""
     data = np.load(run / "trajectories.npz")
@@ -77,16 +90,14 @@ def plot_reach(run: Path) -> list[Path]:
         )
     ax.scatter(*data["demo"][0], color="k", s=30, label="start")
     ax.scatter(*data["demo"][-1], color="k", marker="x", s=60, label="goal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.legend(fontsize=8)
-    ax.set_title("Improving a poor demonstration (Fig. 5), UR3 TCP in MJX")
-    out = run / "fig5_improve.png"
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return [out]
+    return [
+        _save_3d(
+            fig,
+            ax,
+            "Improving a poor demonstration (Fig. 5), UR3 TCP in MJX",
+            run / "fig5_improve.png",
+        )
+    ]
 
 
 def plot_generalize(run: Path) -> list[Path]:
@@ -102,16 +113,9 @@ def plot_generalize(run: Path) -> list[Path]:
         for j, path in enumerate(data[name]):
             ax.plot(*path.T, color=colour, lw=1, alpha=0.8, label=name if j == 0 else None)
         ax.scatter(*info["target"], color=colour, marker="x", s=60)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.legend(fontsize=8)
-    ax.set_title("Generalisation to new targets (Fig. 6)")
-    out = run / "fig6_generalize.png"
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return [out]
+    return [
+        _save_3d(fig, ax, "Generalisation to new targets (Fig. 6)", run / "fig6_generalize.png")
+    ]
 
 
 def plot_run(run: Path) -> list[Path]:

@@ -97,7 +97,8 @@ class DDPG(NamedTuple):
     high: Array | None = None
     """Optional upper bound of the actions."""
 
-    def _bound(self, action: Array) -> Array:
+    def bound(self, action: Array) -> Array:
+        """``action`` clipped to ``[low, high]`` (unchanged when the learner is unbounded)."""
         if self.low is None:
             return action
         lead = (1,) * (action.ndim - 1)
@@ -129,7 +130,7 @@ class DDPG(NamedTuple):
 
     def act(self, state: DDPGState, actor_obs: Array) -> Array:
         """Deterministic action ``pi(actor_obs)``, clipped to the bounds if there are any."""
-        return self._bound(self.actor.apply(state.actor, actor_obs))
+        return self.bound(self.actor.apply(state.actor, actor_obs))
 
     def q_values(self, variables: dict, obs: Array, action: Array) -> Array:
         """All critics' values, shape (num_critics, ...): ``variables`` are stacked on axis 0."""
@@ -149,7 +150,7 @@ class DDPG(NamedTuple):
         noise_std = jnp.broadcast_to(state.actor["constants"]["out_std"], next_action.shape)
         smooth = cfg.target_noise * jax.random.normal(key, next_action.shape)
         smooth = jnp.clip(smooth, -cfg.target_noise_clip, cfg.target_noise_clip) * noise_std
-        next_action = self._bound(next_action + smooth)
+        next_action = self.bound(next_action + smooth)
         next_q = jnp.min(self.q_values(state.target_critic, batch.next_obs, next_action), axis=0)
         target = jax.lax.stop_gradient(batch.reward + batch.discount * next_q)
 
@@ -167,7 +168,7 @@ class DDPG(NamedTuple):
 
         def actor_loss(params):
             raw = self.actor.apply({**state.actor, "params": params}, batch.actor_obs)
-            q = jnp.mean(self.q_value(critic, batch.obs, self._bound(raw)))
+            q = jnp.mean(self.q_value(critic, batch.obs, self.bound(raw)))
             proximal = jnp.mean(jnp.sum(((raw - prior) / out_std) ** 2, axis=-1))
             return -q + cfg.prior_weight * proximal
 

@@ -118,7 +118,7 @@ class HierarchicalAgent(NamedTuple):
             if cfg.hierarchical:
                 proposal = self.meta.act(state.meta, meta_actor_obs)
                 proposal = proposal + explore * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
-                proposal = self.meta._bound(proposal)
+                proposal = self.meta.bound(proposal)
             else:
                 proposal = self.fixed_goal
             starting = n == 0

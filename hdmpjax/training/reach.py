@@ -16,14 +16,12 @@ import jax
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
-from hdmpjax.overrides import to_dict
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
 from hdmpjax.tasks.ur3_plant import make_plant
-from hdmpjax.training import checkpoint
-from hdmpjax.training.logging import CSVLog, Progress
-from hdmpjax.training.runner import environment
+from hdmpjax.training.logging import CSVLog
+from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
 from hdmpjax.training.train import TrainConfig
 from hdmpjax.training.viapoint import DMPConfig, ViaPointConfig, make_run
 
@@ -53,8 +51,7 @@ def run_reach(cfg: ReachConfig, out: Path) -> dict:
     """Pre-trains on the demo, trains the hierarchical agent, writes the run directory."""
     if cfg.demo not in DEMOS:
         raise ValueError(f"unknown demo {cfg.demo!r}; choose from {sorted(DEMOS)}")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(to_dict(cfg), indent=2))
+    prepare_run_dir(cfg, out, resume=False)
     demo_full = DEMOS[cfg.demo](cfg.demo_seed)
     demo = np.asarray(demo_full.position)
     if demo.shape[0] - 1 != cfg.task.num_steps:
@@ -64,16 +61,9 @@ def run_reach(cfg: ReachConfig, out: Path) -> dict:
     plant = make_plant(demo_full.orientation[0]) if cfg.physics else None
     start = time.time()
     _, init, chunk, evaluate = make_run(cfg, demo, True, plant)
-    states, _, pre_positions = init(jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds))
-    log, progress, done = CSVLog(out / "metrics.csv"), Progress(cfg.train.iterations, "hrl"), 0
-    for _ in range(cfg.train.num_chunks):
-        states, metrics = chunk(states)
-        metrics = jax.device_get(metrics)
-        log.write("hrl", done, metrics)
-        done += cfg.train.iterations_per_chunk
-        shown = ("goal_dist", "path_length", "eval_return")
-        progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
-    checkpoint.save(out / "checkpoints" / "hrl", done, states)
+    shown = ("goal_dist", "path_length", "eval_return")
+    log = CSVLog(out / "metrics.csv")
+    states, _, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, False, shown)
     final = jax.device_get(evaluate(states))
     learned = np.asarray(final.positions)
     goal, dt = demo[-1], cfg.task.dt

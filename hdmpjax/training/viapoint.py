@@ -110,7 +110,7 @@ def make_run(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=No
     x0 = jnp.asarray(demo[0], jnp.float32)
     trainer = make_trainer(
         agent,
-        lambda t, x, xd: cfg.task.reward(goal, t, x, xd),
+        trainer_reward(cfg, goal),
         lambda positions: cfg.task.distances(positions, goal),
         x0,
         cfg.train,
