@@ -1,5 +1,5 @@
 PY ?= python
-EXP ?= viapoint
+EXP ?= pickplace
 SET ?=
 
 .PHONY: install lint fmt test test-all bench train

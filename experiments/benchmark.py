@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -137,13 +138,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024])
+    parser.add_argument(
+        "--train-batches",
+        type=int,
+        nargs="*",
+        default=[],
+        help="also time the whole UR3 training iteration, fused vs a Python loop (bench_train.py)",
+    )
+    parser.add_argument("--skip-dmp", action="store_true")
     args = parser.parse_args()
     env = environment()
     print(json.dumps(env), flush=True)
-    rows = [bench_numpy_reference(), *bench_dmp(args.batches)]
-    ref = rows[0]["rollouts_per_s"]
-    for row in rows[1:]:
-        row["speedup_vs_numpy"] = row["rollouts_per_s"] / ref
+    rows = []
+    if not args.skip_dmp:
+        rows = [bench_numpy_reference(), *bench_dmp(args.batches)]
+        ref = rows[0]["rollouts_per_s"]
+        for row in rows[1:]:
+            row["speedup_vs_numpy"] = row["rollouts_per_s"] / ref
+    if args.train_batches:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from bench_train import bench_training
+
+        rows += bench_training(args.train_batches)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"environment": env, "results": rows}, indent=2))

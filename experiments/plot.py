@@ -121,6 +121,10 @@ def plot_generalize(run: Path) -> list[Path]:
 def plot_run(run: Path) -> list[Path]:
     """The figures of whichever experiment wrote ``run``."""
     data = np.load(run / "trajectories.npz")
+    if "case" in json.loads((run / "summary.json").read_text()):
+        from plot_pickplace import plot_pickplace
+
+        return plot_pickplace(run)
     if "P1" in data.files:
         return plot_generalize(run)
     return plot_reach(run) if "learned" in data.files else plot_viapoint(run)

@@ -13,18 +13,27 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-RUNNERS = {"viapoint": "run_viapoint", "improve": "run_reach", "generalize": "run_generalize"}
+RUNNERS = {
+    "viapoint": "run_viapoint",
+    "improve": "run_reach",
+    "generalize": "run_generalize",
+    "pickplace": "run_pickplace",
+    "pickplace_case2": "run_pickplace",
+}
+RESUMABLE = ("run_viapoint", "run_pickplace")
 
 
-def load_config(name: str):
+def load_experiment(name: str):
+    """The module ``experiments/NAME.py``: ``config()`` and optionally ``CPU_PRESET``."""
     path = HERE / f"{name}.py"
     known = sorted(RUNNERS)
     if name not in RUNNERS or not path.exists():
         sys.exit(f"unknown experiment {name!r}; available: {', '.join(known)}")
     spec = importlib.util.spec_from_file_location(f"experiments.{name}", path)
     module = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(HERE))
     spec.loader.exec_module(module)
-    return module.config()
+    return module
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -44,7 +53,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     from hdmpjax.overrides import ConfigError, apply_overrides
-    from hdmpjax.training import generalize, reach, runner
+    from hdmpjax.training import generalize, pickplace, reach, runner
 
     if args.resume is not None:
         record = args.resume / "run.json"
@@ -54,7 +63,16 @@ def main(argv: list[str] | None = None) -> None:
         args.exp, args.overrides, args.out = saved["experiment"], saved["overrides"], args.resume
     if args.exp is None:
         parser.error("name an experiment or --resume RUN")
-    cfg = load_config(args.exp)
+    experiment = load_experiment(args.exp)
+    cfg = experiment.config()
+    preset = getattr(experiment, "CPU_PRESET", None)
+    if preset and not args.overrides and on_cpu():
+        print(
+            f"note: no GPU found; running the tiny CPU preset of {args.exp} "
+            f"({' '.join('--set ' + s for s in preset)}) to show the pipeline end to end. "
+            "Its numbers mean nothing: the real run wants a GPU."
+        )
+        args.overrides = list(preset)
     try:
         cfg = apply_overrides(cfg, args.overrides)
     except ConfigError as err:
@@ -65,23 +83,30 @@ def main(argv: list[str] | None = None) -> None:
         out.mkdir(parents=True, exist_ok=True)
         record = {"experiment": args.exp, "overrides": args.overrides}
         (out / "run.json").write_text(json.dumps(record))
-    module = {"run_reach": reach, "run_generalize": generalize}.get(RUNNERS[args.exp], runner)
-    if resume and RUNNERS[args.exp] != "run_viapoint":
-        sys.exit(f"error: --resume is implemented for viapoint only, not {args.exp}")
+    modules = {"run_reach": reach, "run_generalize": generalize, "run_pickplace": pickplace}
+    module = modules.get(RUNNERS[args.exp], runner)
+    if resume and RUNNERS[args.exp] not in RESUMABLE:
+        sys.exit(f"error: --resume is implemented for viapoint and pickplace, not {args.exp}")
     try:
-        if RUNNERS[args.exp] == "run_viapoint":
-            summary = runner.run_viapoint(cfg, out, resume=resume)
+        if RUNNERS[args.exp] in RESUMABLE:
+            summary = getattr(module, RUNNERS[args.exp])(cfg, out, resume=resume)
         else:
             summary = getattr(module, RUNNERS[args.exp])(cfg, out)
     except runner.ResumeError as err:
         sys.exit(f"error: {err}")
-    sys.path.insert(0, str(HERE))
     import plot
 
     figures = plot.plot_run(out)
-    shown = ("hrl", "flat", "demo", "pretrained", "learned", "targets")
+    shown = ("hrl", "flat", "demo", "pretrained", "learned", "targets", "success_rate")
+    shown += ("demo_path_length_m", "learned_path_length_m", "pretrained_success")
     print(json.dumps({k: summary[k] for k in shown if k in summary}, indent=1))
     print(f"run directory: {out}\nfigures: {', '.join(map(str, figures))}")
+
+
+def on_cpu() -> bool:
+    import jax
+
+    return jax.default_backend() == "cpu"
 
 
 if __name__ == "__main__":

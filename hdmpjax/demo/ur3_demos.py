@@ -33,9 +33,12 @@ CASE2_YAW = np.deg2rad(-65.0)
 GRASP_HEIGHT = 0.06
 """TCP height above the object's bottom at the grasp."""
 PRE_GRASP_BACK = 0.08
-PLACE_TCP = np.array([0.34, 0.24, 0.215])
-"""TCP at release: cylinder centre (0.34, 0.24, 0.195), its bottom 5 mm above the board (z 0.15)."""
-PRE_PLACE_TCP = np.array([0.14, 0.24, 0.215])
+PLACE_TCP = np.array([0.34, 0.24, 0.23])
+"""TCP at release: the held cylinder's bottom about 1.5 cm above the board (z 0.15) once the grip
+has settled; released, it drops onto the board and stands. (At 0.215 the clearance was about 1 mm
+and a pre-trained DMP 2 mm low caught the board's front edge and tipped the cylinder: measured in
+C MuJoCo.)"""
+PRE_PLACE_TCP = np.array([0.14, 0.24, 0.23])
 PLACE_TARGET = np.array([0.34, 0.24, 0.19])
 """Object centre when standing on the board (board top 0.15 + half height 0.04)."""
 OBJECT_CASE1 = np.array([0.30, -0.20, 0.04])

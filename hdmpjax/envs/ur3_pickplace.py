@@ -190,5 +190,6 @@ class UR3PickPlace:
             "object_upright": upright,
             "on_shelf": placed.astype(jnp.float32),
             "grasped": grasped.astype(jnp.float32),
+            "finger_closure": finger / GRIPPER_STROKE,
             "nonfinite": (~finite).astype(jnp.float32),
         }

@@ -74,10 +74,17 @@ class Episode(NamedTuple):
     references: Array  # (T + 1, D) the DMP's output
     goals: Array  # (K, D) goals chosen at the option starts
     extrinsic: Array  # (T,) extrinsic reward per step
+    reward_terms: dict  # name -> () each term of the extrinsic reward summed over the episode
+    final_info: dict  # the plant's metrics after the last step ({} without a plant)
 
 
 class HierarchicalAgent(NamedTuple):
-    """DMP options driven by a meta- and a sub-controller; ``reward_fn(t, x, xd)`` is the task's."""
+    """DMP options driven by a meta- and a sub-controller.
+
+    ``reward_fn(t, x, xd, info) -> {name: term}`` is the task's extrinsic reward, term by term, of
+    arriving at ``x`` with velocity ``xd`` at step ``t``; ``info`` is the plant's metrics dict
+    (``{}`` without a plant). The reward is the sum of the terms.
+    """
 
     sub: DDPG
     meta: DDPG
@@ -87,82 +94,102 @@ class HierarchicalAgent(NamedTuple):
     scaled: Array  # (K, D) bool: option dimensions that take the (g - x0) forcing scale
     fixed_goal: Array  # (D,) goal of the flat agent
     plant: Any = None
-    """Optional system that tracks the DMP's output: ``reset(key) -> state`` and
-    ``step(state, reference) -> (state, measured position)`` (e.g. the UR3 in MJX). Rewards are
-    computed on what it measures; without a plant the DMP output is the position."""
+    """Optional system that tracks the DMP's output: ``reset(key) -> state``,
+    ``step(state, reference) -> (state, measured)`` and ``info(state) -> metrics`` (e.g. the UR3
+    in MJX). Rewards are computed on what it measures; without one the DMP output is measured."""
 
     def meta_obs(self, t: Array, x: Array, xd: Array) -> tuple[Array, Array]:
         """(actor, critic) observations of the meta-controller at step ``t``."""
         s = jnp.exp(-self.system.alpha * t / self.config.num_steps)[None]
         return s, jnp.concatenate([s, x, xd])
 
+    def schedule(self) -> tuple[np.ndarray, ...]:
+        """Per step: (t, option index, step within the option, option length)."""
+        cfg = self.config
+        starts, ends = np.array(cfg.segment_starts), np.array(cfg.segment_ends)
+        t_all = np.arange(cfg.num_steps)
+        seg = np.searchsorted(ends, t_all, side="right")
+        return t_all, seg, t_all - starts[seg], (ends - starts)[seg]
+
+    def start(self, x0: Array, key: Array) -> tuple:
+        """The episode's carry at rest at ``x0`` (the plant reset with part of ``key``)."""
+        key, key_plant = jax.random.split(key)
+        plant_state = None if self.plant is None else self.plant.reset(key_plant)
+        zeros = jnp.zeros_like(x0)
+        return (x0, zeros, x0, x0, zeros, key, plant_state, x0)
+
+    def step(self, state: AgentState, reward_fn, explore, carry: tuple, inputs) -> tuple:
+        """One control step: meta goal (at option starts), forcing term, DMP, plant, rewards.
+
+        ``inputs`` is one row of ``schedule()``; returns ``(carry, outputs)`` for ``lax.scan``.
+        """
+        cfg = self.config
+        x, xd, x_start, g, noise, key, plant_state, measured = carry
+        t, k, n, span = inputs
+        dim = x.shape[0]
+        key, key_goal, key_noise = jax.random.split(key, 3)
+        meta_actor_obs, meta_obs = self.meta_obs(t, x, xd)
+        if cfg.hierarchical:
+            proposal = self.meta.act(state.meta, meta_actor_obs)
+            proposal = proposal + explore * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
+            proposal = self.meta.bound(proposal)
+        else:
+            proposal = self.fixed_goal
+        starting = n == 0
+        g = jnp.where(starting, proposal, g)
+        x_start = jnp.where(starting, x, x_start)
+        tau = span * self.dt
+        s = jnp.exp(-self.system.alpha * n * self.dt / tau)
+        actor_obs = jnp.concatenate([s[None], g])
+        rho = cfg.noise_correlation
+        noise = rho * noise + jnp.sqrt(1.0 - rho**2) * jax.random.normal(key_noise, (dim,))
+        noise_scale = cfg.sub_noise * state.sub.actor["constants"]["out_std"] * explore
+        f = self.sub.act(state.sub, actor_obs) + noise_scale * noise
+        dmp = DMPState(x=x, v=tau * xd, s=s)
+        nxt = transformation.step(self.system, x_start, g, tau, self.scaled[k], dmp, f, self.dt)
+        x_next, xd_next = nxt.x, nxt.v / tau
+        if self.plant is None:
+            measured_next, measured_xd, info = x_next, xd_next, {}
+        else:
+            plant_state, measured_next = self.plant.step(plant_state, x_next)
+            measured_xd = (measured_next - measured) / self.dt
+            info = self.plant.info(plant_state)
+        terms = reward_fn(t + 1, measured_next, measured_xd, info)
+        r_ext = sum(terms.values())
+        ending = n + 1 == span
+        r_int = -(cfg.speed_weight * jnp.sum(xd_next**2) * self.dt)
+        r_int = r_int - ending * cfg.goal_weight * jnp.linalg.norm(x_next - g)
+        last = t + 1 == cfg.num_steps
+        transition = Transition(
+            actor_obs=actor_obs,
+            obs=jnp.concatenate([actor_obs, x - g, xd]),
+            action=f,
+            reward=r_int if cfg.hierarchical else r_ext,
+            discount=self.sub.config.gamma * (1.0 - (ending if cfg.hierarchical else last)),
+            next_actor_obs=jnp.concatenate([nxt.s[None], g]),
+            next_obs=jnp.concatenate([nxt.s[None], g, x_next - g, xd_next]),
+        )
+        out = (transition, meta_actor_obs, meta_obs, g, r_ext, terms, x_next, measured_next)
+        carry = (x_next, xd_next, x_start, g, noise, key, plant_state, measured_next)
+        return carry, out
+
     def episode(
         self, state: AgentState, reward_fn, x0: Array, key: Array, explore: Array | float
     ) -> Episode:
         """One episode from rest at ``x0``; ``explore`` scales the exploration noise (0: greedy)."""
-        cfg, dim = self.config, x0.shape[0]
-        starts, ends = np.array(cfg.segment_starts), np.array(cfg.segment_ends)
-        t_all = np.arange(cfg.num_steps)
-        seg = np.searchsorted(ends, t_all, side="right")
-        local = t_all - starts[seg]
-        length = (ends - starts)[seg]
-        gamma_sub, gamma_meta = self.sub.config.gamma, self.meta.config.gamma
-        noise_scale = cfg.sub_noise * state.sub.actor["constants"]["out_std"] * explore
-        rho = cfg.noise_correlation
+        inputs = tuple(jnp.asarray(a) for a in self.schedule())
+        body = lambda carry, row: self.step(state, reward_fn, explore, carry, row)  # noqa: E731
+        final, outs = jax.lax.scan(body, self.start(x0, key), inputs)
+        return self.finish(x0, final, outs)
 
-        def body(carry, inputs):
-            x, xd, x_start, g, noise, key, plant_state, measured = carry
-            t, k, n, span = inputs
-            key, key_goal, key_noise = jax.random.split(key, 3)
-            meta_actor_obs, meta_obs = self.meta_obs(t, x, xd)
-            if cfg.hierarchical:
-                proposal = self.meta.act(state.meta, meta_actor_obs)
-                proposal = proposal + explore * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
-                proposal = self.meta.bound(proposal)
-            else:
-                proposal = self.fixed_goal
-            starting = n == 0
-            g = jnp.where(starting, proposal, g)
-            x_start = jnp.where(starting, x, x_start)
-            tau = span * self.dt
-            s = jnp.exp(-self.system.alpha * n * self.dt / tau)
-            actor_obs = jnp.concatenate([s[None], g])
-            fresh = jax.random.normal(key_noise, (dim,))
-            noise = rho * noise + jnp.sqrt(1.0 - rho**2) * fresh
-            f = self.sub.act(state.sub, actor_obs) + noise_scale * noise
-            dmp = DMPState(x=x, v=tau * xd, s=s)
-            nxt = transformation.step(self.system, x_start, g, tau, self.scaled[k], dmp, f, self.dt)
-            x_next, xd_next = nxt.x, nxt.v / tau
-            if self.plant is None:
-                measured_next, measured_xd = x_next, xd_next
-            else:
-                plant_state, measured_next = self.plant.step(plant_state, x_next)
-                measured_xd = (measured_next - measured) / self.dt
-            r_ext = reward_fn(t + 1, measured_next, measured_xd)
-            ending = n + 1 == span
-            r_int = -(cfg.speed_weight * jnp.sum(xd_next**2) * self.dt)
-            r_int = r_int - ending * cfg.goal_weight * jnp.linalg.norm(x_next - g)
-            last = t + 1 == cfg.num_steps
-            transition = Transition(
-                actor_obs=actor_obs,
-                obs=jnp.concatenate([actor_obs, x - g, xd]),
-                action=f,
-                reward=r_int if cfg.hierarchical else r_ext,
-                discount=gamma_sub * (1.0 - (ending if cfg.hierarchical else last)),
-                next_actor_obs=jnp.concatenate([nxt.s[None], g]),
-                next_obs=jnp.concatenate([nxt.s[None], g, x_next - g, xd_next]),
-            )
-            out = (transition, meta_actor_obs, meta_obs, g, r_ext, x_next, measured_next)
-            carry = (x_next, xd_next, x_start, g, noise, key, plant_state, measured_next)
-            return carry, out
-
-        key, key_plant = jax.random.split(key)
-        plant_state = None if self.plant is None else self.plant.reset(key_plant)
-        zeros = jnp.zeros_like(x0)
-        init = (x0, zeros, x0, x0, zeros, key, plant_state, x0)
-        inputs = (jnp.asarray(t_all), jnp.asarray(seg), jnp.asarray(local), jnp.asarray(length))
-        (x_end, xd_end, *_), outs = jax.lax.scan(body, init, inputs)
-        sub, meta_actor_obs, meta_obs, goals, r_ext, xs, measured = outs
+    def finish(self, x0: Array, final: tuple, outs: tuple) -> Episode:
+        """The episode from the last carry and the stacked step outputs (SMDP meta transitions)."""
+        cfg = self.config
+        starts = np.array(cfg.segment_starts)
+        _, seg, _, _ = self.schedule()
+        gamma_meta = self.meta.config.gamma
+        x_end, xd_end, *_, plant_end, _ = final
+        sub, meta_actor_obs, meta_obs, goals, r_ext, terms, xs, measured = outs
         final_actor_obs, final_obs = self.meta_obs(jnp.asarray(cfg.num_steps), x_end, xd_end)
         next_index = np.append(starts[1:], 0)
         is_last = jnp.asarray(np.arange(len(starts)) == len(starts) - 1)
@@ -186,4 +213,6 @@ class HierarchicalAgent(NamedTuple):
             references=jnp.concatenate([x0[None], xs], axis=0),
             goals=goals[starts],
             extrinsic=r_ext,
+            reward_terms={name: jnp.sum(v) for name, v in terms.items()},
+            final_info={} if self.plant is None else self.plant.info(plant_end),
         )

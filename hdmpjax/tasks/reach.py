@@ -34,12 +34,19 @@ class ReachTask:
     success_radius: float = 0.01
     """A reach counts as arrived within this distance [m]."""
 
-    def reward(self, goal: Array, t: Array, x: Array, xd: Array) -> Array:
-        """Eq. 5 for arriving at ``x`` with velocity ``xd`` at step ``t``."""
+    def reward_terms(self, goal: Array, t: Array, x: Array, xd: Array) -> dict[str, Array]:
+        """Eq. 5 term by term for arriving at ``x`` with velocity ``xd`` at step ``t``."""
         speed2 = jnp.sum(xd**2)
-        running = self.path_weight * jnp.sqrt(speed2 + 1e-12) + 0.5 * self.speed_weight * speed2
         terminal = jnp.where(t == self.num_steps, jnp.linalg.norm(x - goal), 0.0)
-        return -(running * self.dt + self.goal_weight * terminal)
+        return {
+            "terminal": -self.goal_weight * terminal,
+            "path": -self.path_weight * jnp.sqrt(speed2 + 1e-12) * self.dt,
+            "control": -0.5 * self.speed_weight * speed2 * self.dt,
+        }
+
+    def reward(self, goal: Array, t: Array, x: Array, xd: Array) -> Array:
+        """Eq. 5: the sum of ``reward_terms``."""
+        return sum(self.reward_terms(goal, t, x, xd).values())
 
     def distances(self, positions: Array, goal: Array) -> dict[str, Array]:
         """Final distance to the goal and path length of a (T + 1, D) path."""

@@ -40,15 +40,22 @@ class ViaPointTask:
         """Option boundaries of the hierarchical agent: each via-point, then the destination."""
         return (*self.via_steps, self.num_steps)
 
-    def reward(self, goal: Array, t: Array, x: Array, xd: Array) -> Array:
-        """Extrinsic reward of arriving at ``x`` (velocity ``xd``) at step ``t``."""
+    def reward_terms(self, goal: Array, t: Array, x: Array, xd: Array) -> dict[str, Array]:
+        """Extrinsic reward of arriving at ``x`` (velocity ``xd``) at step ``t``, term by term."""
         points = jnp.asarray(self.via_points)
         steps = jnp.asarray(self.via_steps)
         dist = jnp.linalg.norm(x[None] - points, axis=-1)
         via = jnp.sum(jnp.where(steps == t, dist, 0.0))
         terminal = jnp.where(t == self.num_steps, jnp.linalg.norm(x - goal), 0.0)
-        speed = jnp.sum(xd**2) * self.dt
-        return -(self.via_weight * via + self.speed_weight * speed + self.goal_weight * terminal)
+        return {
+            "via": -self.via_weight * via,
+            "control": -self.speed_weight * jnp.sum(xd**2) * self.dt,
+            "terminal": -self.goal_weight * terminal,
+        }
+
+    def reward(self, goal: Array, t: Array, x: Array, xd: Array) -> Array:
+        """The sum of ``reward_terms``."""
+        return sum(self.reward_terms(goal, t, x, xd).values())
 
     def distances(self, positions: Array, goal: Array) -> dict[str, Array]:
         """Distances [m] of a (T + 1, D) path to each via-point at its step and to the goal."""

@@ -70,7 +70,11 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
         states = checkpoint.restore(directory, states, done)
         log.drop_after(name, done)
     progress = Progress(cfg.train.iterations, name)
+    started = time.time()
     while done < cfg.train.num_chunks * cfg.train.iterations_per_chunk:
+        if cfg.train.time_limit_s and time.time() - started > cfg.train.time_limit_s:
+            print(f"[{name}] stopped at iteration {done}: train.time_limit_s reached", flush=True)
+            break
         states, metrics = chunk(states)
         metrics = jax.device_get(metrics)
         log.write(name, done, metrics)

@@ -43,6 +43,9 @@ class TrainConfig:
     """Capacity of the sub-controller replay buffer."""
     meta_buffer: int = 20_000
     """Capacity of the meta-controller replay buffer."""
+    time_limit_s: float = 0.0
+    """Stop after the first chunk that ends past this wall time [s] and go on to the evaluation
+    (0: no limit); the summary says how many iterations ran."""
     final_noise: float = 0.25
     """Exploration noise at the last iteration, as a fraction of the first (linear decay)."""
 
@@ -66,7 +69,13 @@ class Trainer(NamedTuple):
 
 
 def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg: TrainConfig):
-    """Pure ``init(key, sub_actor, meta_actor) -> TrainState``, ``chunk(ts) -> (ts, metrics)``."""
+    """Pure ``init(key, sub_actor, meta_actor) -> TrainState``, ``chunk(ts) -> (ts, metrics)``.
+
+    ``reward_fn(t, x, xd, info) -> {term: value}`` (see ``HierarchicalAgent``);
+    ``metrics_fn(episode) -> {name: scalar}`` is logged for the greedy episode and, as
+    ``explore_<name>``, averaged over the exploring batch; each reward term is logged as
+    ``r_<term>``.
+    """
 
     def rollouts(state: AgentState, key: Array, explore: Array | float):
         keys = jax.random.split(key, cfg.num_envs)
@@ -127,10 +136,13 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
             )
         state = AgentState(sub=sub, meta=meta)
         greedy = agent.episode(state, reward_fn, x0, key_eval, 0.0)
+        explored = jax.vmap(metrics_fn)(episodes)
         metrics = {
             "explore_return": jnp.mean(jnp.sum(episodes.extrinsic, axis=-1)),
             "eval_return": jnp.sum(greedy.extrinsic),
-            **metrics_fn(greedy.positions),
+            **metrics_fn(greedy),
+            **{f"explore_{k}": jnp.mean(v) for k, v in explored.items()},
+            **{f"r_{k}": v for k, v in greedy.reward_terms.items()},
             **{f"sub_{k}": jnp.mean(v) for k, v in sub_metrics.items()},
             **{f"meta_{k}": jnp.mean(v) for k, v in meta_metrics.items()},
         }

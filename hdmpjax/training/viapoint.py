@@ -102,19 +102,29 @@ def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=None)
     return agent, targets
 
 
-def make_run(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=None):
-    """``init(keys) -> states`` and ``chunk(states) -> (states, metrics)``, both over seeds."""
+def make_run(
+    cfg: ViaPointConfig,
+    demo: np.ndarray,
+    hierarchical: bool,
+    plant=None,
+    reward_fn=None,
+    metrics_fn=None,
+):
+    """``init(keys) -> states``, ``chunk(states) -> (states, metrics)`` and
+    ``evaluate(states, keys)``, all over seeds.
+
+    ``reward_fn`` / ``metrics_fn`` default to ``cfg.task``'s reward and distances towards
+    ``cfg.task.target`` (a new goal, V-B) or the demo's end. ``evaluate`` runs the greedy policy
+    once per key of ``keys`` (shape (seeds, n, 2)); without keys once per seed with its own key.
+    """
     agent, targets = build(cfg, demo, hierarchical, plant)
-    target = getattr(cfg.task, "target", None)  # a new goal (V-B), else the demo's end
+    target = getattr(cfg.task, "target", None)
     goal = jnp.asarray(demo[-1] if target is None else target, jnp.float32)
+    reward_fn = trainer_reward(cfg, goal) if reward_fn is None else reward_fn
+    if metrics_fn is None:
+        metrics_fn = lambda episode: cfg.task.distances(episode.positions, goal)  # noqa: E731
     x0 = jnp.asarray(demo[0], jnp.float32)
-    trainer = make_trainer(
-        agent,
-        trainer_reward(cfg, goal),
-        lambda positions: cfg.task.distances(positions, goal),
-        x0,
-        cfg.train,
-    )
+    trainer = make_trainer(agent, reward_fn, metrics_fn, x0, cfg.train)
 
     def init_one(key: Array):
         key_sub, key_meta, key_init = jax.random.split(key, 3)
@@ -129,18 +139,26 @@ def make_run(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=No
             cfg.pretrain_iters,
         )
         state = trainer.init(key_init, sub_actor, meta_actor)
-        pre = agent.episode(state.agent, trainer_reward(cfg, goal), x0, key_init, 0.0)
-        return state, {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}, pre.positions
+        pre = agent.episode(state.agent, reward_fn, x0, key_init, 0.0)
+        report = {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}
+        report |= {f"pretrained_{k}": v for k, v in metrics_fn(pre).items()}
+        return state, report, pre.positions
 
     init = jax.jit(jax.vmap(init_one))
     chunk = jax.jit(jax.vmap(trainer.chunk), donate_argnums=0)
 
-    def evaluate(states):
-        one = lambda s: agent.episode(s.agent, trainer_reward(cfg, goal), x0, s.key, 0.0)  # noqa: E731
-        return jax.jit(jax.vmap(one))(states)
+    def greedy(state, key):
+        return agent.episode(state.agent, reward_fn, x0, key, 0.0)
+
+    many = jax.jit(jax.vmap(jax.vmap(greedy, in_axes=(None, 0))))
+    once = jax.jit(jax.vmap(lambda s: greedy(s, s.key)))
+
+    def evaluate(states, keys=None):
+        return once(states) if keys is None else many(states, keys)
 
     return agent, init, chunk, evaluate
 
 
 def trainer_reward(cfg: ViaPointConfig, goal: Array):
-    return lambda t, x, xd: cfg.task.reward(goal, t, x, xd)
+    """``reward_fn(t, x, xd, info)`` of the task, term by term, towards ``goal``."""
+    return lambda t, x, xd, info: cfg.task.reward_terms(goal, t, x, xd)

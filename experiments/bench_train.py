@@ -1,0 +1,129 @@
+"""The whole training step on the UR3 in MJX, fused vs a Python loop (issue 4's benchmark).
+
+Task: ``improve`` (paper V-A: 400 control steps of 8 ms, 4 physics sub-steps each, DMP options,
+both controllers). *Fused*: one compiled call runs a training iteration: ``num_envs`` episodes
+(DMP + MJX in one ``lax.scan``), replay writes, ``sub_updates`` + ``meta_updates`` DDPG steps
+and the greedy evaluation episode. *Loop*: the same agent stepping the same environment from
+Python, as a user might write it: one jitted (vmapped) control step per call, one jitted
+replay write and one jitted DDPG update per call. Compile time is reported apart.
+``python experiments/benchmark.py --train-batches 4 16`` runs it (with the DMP rows).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+
+import jax
+import numpy as np
+
+from hdmpjax.demo import ur3_demos
+from hdmpjax.rl import replay
+from hdmpjax.tasks.ur3_plant import make_plant
+from hdmpjax.training.reach import ReachConfig
+from hdmpjax.training.viapoint import make_run, trainer_reward
+
+
+def _setup(num_envs: int):
+    base = ReachConfig()
+    train = dataclasses.replace(base.train, num_envs=num_envs, iterations_per_chunk=1)
+    cfg = dataclasses.replace(base, seeds=1, pretrain_iters=200, train=train)
+    demo_full = ur3_demos.detour_reach(cfg.demo_seed)
+    demo = np.asarray(demo_full.position)
+    agent, init, chunk, _ = make_run(cfg, demo, True, make_plant(demo_full.orientation[0]))
+    return cfg, demo, agent, init, chunk
+
+
+def bench_fused(num_envs: int, repeats: int) -> dict:
+    cfg, _, _, init, chunk = _setup(num_envs)
+    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
+    t0 = time.perf_counter()
+    states, _ = jax.block_until_ready(chunk(states))
+    first = time.perf_counter() - t0
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        states, _ = jax.block_until_ready(chunk(states))
+        best = min(best, time.perf_counter() - t0)
+    return _row("fused", cfg, num_envs, first - best, best)
+
+
+def bench_loop(num_envs: int, repeats: int) -> dict:
+    cfg, demo, agent, init, _ = _setup(num_envs)
+    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
+    ts = jax.tree_util.tree_map(lambda x: x[0], states)
+    reward_fn = trainer_reward(cfg, jax.numpy.asarray(demo[-1], jax.numpy.float32))
+    x0 = jax.numpy.asarray(demo[0], jax.numpy.float32)
+    start = jax.jit(jax.vmap(agent.start, in_axes=(None, 0)))
+    step = jax.jit(
+        jax.vmap(lambda st, c, row: agent.step(st, reward_fn, 1.0, c, row), in_axes=(None, 0, None))
+    )
+    finish = jax.jit(jax.vmap(agent.finish, in_axes=(None, 0, 1)))
+    add = jax.jit(replay.add)
+    flat = jax.jit(lambda tree: jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), tree))
+
+    def make_update(learner):
+        def update(ls, buf, key):
+            batch = replay.sample(buf, key, learner.config.batch_size)
+            return learner.update(ls, batch, key, True)[0]
+
+        return jax.jit(update)
+
+    sub_update, meta_update = make_update(agent.sub), make_update(agent.meta)
+    rows = [np.asarray(a) for a in agent.schedule()]
+
+    def iteration(ts, key):
+        agent_state = ts.agent
+        carry = start(x0, jax.random.split(key, num_envs))
+        outs = []
+        for i in range(cfg.task.num_steps):
+            carry, out = step(agent_state, carry, tuple(r[i] for r in rows))
+            outs.append(out)
+        outs = jax.tree_util.tree_map(lambda *xs: jax.numpy.stack(xs), *outs)
+        episodes = finish(x0, carry, outs)
+        sub_buf = add(ts.sub_buffer, flat(episodes.sub))
+        meta_buf = add(ts.meta_buffer, flat(episodes.meta))
+        sub, meta = agent_state.sub, agent_state.meta
+        for k in jax.random.split(key, cfg.train.sub_updates):
+            sub = sub_update(sub, sub_buf, k)
+        for k in jax.random.split(key, cfg.train.meta_updates):
+            meta = meta_update(meta, meta_buf, k)
+        agent_state = agent_state.replace(sub=sub, meta=meta)
+        return ts.replace(agent=agent_state, sub_buffer=sub_buf, meta_buffer=meta_buf)
+
+    t0 = time.perf_counter()
+    ts = jax.block_until_ready(iteration(ts, jax.random.PRNGKey(1)))
+    first = time.perf_counter() - t0
+    best = float("inf")
+    for r in range(repeats):
+        t0 = time.perf_counter()
+        ts = jax.block_until_ready(iteration(ts, jax.random.PRNGKey(2 + r)))
+        best = min(best, time.perf_counter() - t0)
+    return _row("python_loop", cfg, num_envs, first - best, best)
+
+
+def _row(kind: str, cfg, num_envs: int, compile_s: float, run_s: float) -> dict:
+    updates = cfg.train.sub_updates + cfg.train.meta_updates
+    row = {
+        "what": f"training iteration, {kind}",
+        "num_envs": num_envs,
+        "episode_steps": cfg.task.num_steps,
+        "compile_s": compile_s,
+        "iteration_s": run_s,
+        "episodes_per_s": num_envs / run_s,
+        "control_steps_per_s": num_envs * cfg.task.num_steps / run_s,
+        "updates_per_s": updates / run_s,
+    }
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def bench_training(batches: list[int], repeats: int = 2) -> list[dict]:
+    """Fused and loop rows per batch size, with the loop/fused time ratio on the fused rows."""
+    rows = []
+    for b in batches:
+        fused, loop = bench_fused(b, repeats), bench_loop(b, repeats)
+        fused["speedup_vs_python_loop"] = loop["iteration_s"] / fused["iteration_s"]
+        rows += [fused, loop]
+    return rows

@@ -1,0 +1,142 @@
+"""The pick-and-place experiments on the UR3 in MJX (paper V-C, Figs. 8-11), cases 1 and 2.
+
+The options are 7-D DMPs over (x, y, z, q1, q2, q3, e): TCP position, orientation vector and
+gripper. The meta-controller picks the goals of the three options (grasp, release, destination);
+the sub-controller their forcing terms; ``UR3PosePlant`` tracks them in MJX, where the fingers
+hold the cylinder by contact and friction. The reward is eq. 7 (``tasks.pickplace``); success is
+the cylinder upright on the shelf within 2 cm of the place target at the end, gripper open,
+measured for the greedy policy on ``eval_episodes`` new episodes per seed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from hdmpjax.demo import ur3_demos
+from hdmpjax.envs.ur3_pickplace import PickPlaceConfig as EnvConfig
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.rl.ddpg import DDPGConfig
+from hdmpjax.rl.hierarchical import HierarchyConfig
+from hdmpjax.tasks.pickplace import PickPlaceTask
+from hdmpjax.tasks.ur3_plant import UR3PosePlant, pose_reference
+from hdmpjax.training.logging import CSVLog
+from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
+from hdmpjax.training.train import TrainConfig
+from hdmpjax.training.viapoint import DMPConfig, ViaPointConfig, make_run
+
+CASES = {
+    1: (tuple(ur3_demos.OBJECT_CASE1), float(ur3_demos.CASE1_YAW)),
+    2: (tuple(ur3_demos.OBJECT_CASE2), float(ur3_demos.CASE2_YAW)),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class PickPlaceConfig(ViaPointConfig):
+    """``pickplace`` (case 1) and ``pickplace_case2``; the training budget is a GPU one."""
+
+    case: int = 1
+    """1: the horizontal/vertical demo; 2: the same with the object moved (paper V-C)."""
+    object_noise: float = 0.005
+    """Half-width [m] of the uniform xy noise of the object's start, in training and evaluation."""
+    eval_episodes: int = 32
+    """Greedy evaluation episodes per seed after training (new PRNG keys)."""
+    pretrain_iters: int = 100_000
+    """Adam steps of actor pre-training: the 1350-step, 7-D demo needs more than the via-point's
+    20k (at 20k the pre-trained DMP was up to 2 cm off; at 100k 1.9 cm max, the grasp 6 mm)."""
+    task: PickPlaceTask = PickPlaceTask()
+    dmp: DMPConfig = DMPConfig()
+    goal_margin: float = 0.05
+    hierarchy: HierarchyConfig = HierarchyConfig(sub_noise=0.1, meta_noise=0.01)
+    sub: DDPGConfig = DDPGConfig(prior_weight=1.0)
+    meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64)
+    train: TrainConfig = TrainConfig(
+        num_envs=512,
+        iterations=30,
+        iterations_per_chunk=5,
+        sub_updates=64,
+        meta_updates=32,
+        actor_delay=5,
+        sub_buffer=700_000,
+    )
+
+
+def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
+    """The case's (T + 1, 7) demonstration (x, y, z, q1, q2, q3, e) at 125 Hz."""
+    if cfg.case not in CASES:
+        raise ValueError(f"unknown case {cfg.case}; choose from {sorted(CASES)}")
+    obj, yaw = CASES[cfg.case]
+    demo = ur3_demos.pick_and_place(obj, cfg.demo_seed, yaw=yaw)
+    return np.asarray(pose_reference(demo.position, demo.orientation, demo.gripper), np.float64)
+
+
+def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray):
+    """The agent and its compiled ``init``, ``chunk`` and ``evaluate`` (``make_run``)."""
+    per_iteration = cfg.train.num_envs * cfg.task.num_steps
+    if per_iteration > cfg.train.sub_buffer:
+        raise ValueError(
+            f"train.sub_buffer={cfg.train.sub_buffer} cannot take one iteration's "
+            f"{per_iteration} transitions (train.num_envs x task.num_steps); raise it"
+        )
+    obj = CASES[cfg.case][0]
+    env = UR3PickPlace(EnvConfig(object_pos=obj, object_noise=cfg.object_noise))
+    points = cfg.task.points(demo)
+
+    def reward_fn(t, x, xd, info):
+        return cfg.task.reward_terms(points, t, x, xd, info)
+
+    def metrics_fn(episode):
+        return cfg.task.outcome(points, episode.positions, episode.final_info)
+
+    run = make_run(cfg, demo, True, UR3PosePlant(env), reward_fn, metrics_fn)
+    return (*run, metrics_fn)
+
+
+def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict:
+    """Pre-trains on the demo, trains, evaluates the greedy policy; writes the run directory."""
+    prepare_run_dir(cfg, out, resume)
+    demo = demonstration(cfg)
+    start = time.time()
+    _, init, chunk, evaluate, metrics_fn = make_pickplace(cfg, demo)
+    shown = ("success", "explore_success", "path_ratio", "eval_return")
+    log = CSVLog(out / "metrics.csv")
+    states, pre, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, resume, shown)
+    train_s = time.time() - start
+    iterations = int(np.asarray(jax.device_get(states.iteration))[0])
+    keys = jax.random.split(jax.random.PRNGKey(cfg.seed + 10_000), cfg.seeds * cfg.eval_episodes)
+    keys = keys.reshape(cfg.seeds, cfg.eval_episodes, -1)
+    episodes = evaluate(states, keys)
+    outcome = jax.device_get(jax.vmap(jax.vmap(metrics_fn))(episodes))
+    positions = np.asarray(jax.device_get(episodes.positions[:, 0]))
+    success = np.asarray(outcome["success"])
+    demo_path = float(np.linalg.norm(np.diff(demo[:, :3], axis=0), axis=-1).sum())
+    pre = jax.device_get(pre)
+    summary = {
+        "environment": environment(),
+        "case": cfg.case,
+        "success_rate": float(success.mean()),
+        "success_rate_per_seed": success.mean(axis=1).tolist(),
+        "eval_episodes": int(success.size),
+        "demo_path_length_m": demo_path,
+        "pretrained_success": np.asarray(pre["pretrained_success"]).tolist(),
+        "pretrained_path_length_m": np.asarray(pre["pretrained_path_length"]).tolist(),
+        "learned_path_length_m": float(np.mean(outcome["path_length"])),
+        "learned_path_length_per_seed_m": np.mean(outcome["path_length"], axis=1).tolist(),
+        "grasp_dist_m": float(np.mean(outcome["grasp_dist"])),
+        "release_dist_m": float(np.mean(outcome["release_dist"])),
+        "nonfinite_episodes": int(np.sum(outcome["nonfinite"])),
+        "num_envs": cfg.train.num_envs,
+        "seeds": cfg.seeds,
+        "iterations": iterations,
+        "train_wall_s": train_s,
+        "wall_s": time.time() - start,
+        "train_episodes_per_s": iterations * cfg.train.num_envs * cfg.seeds / train_s,
+    }
+    np.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, learned=positions)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

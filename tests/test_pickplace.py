@@ -1,0 +1,81 @@
+"""Pick-and-place (paper V-C): the 7-D option variables, eq. 7 term by term, a tiny MJX run."""
+
+import json
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hdmpjax import cli
+from hdmpjax.tasks.pickplace import PickPlaceTask
+from hdmpjax.tasks.ur3_plant import quat_to_vector, vector_to_quat
+from hdmpjax.training.pickplace import PickPlaceConfig, demonstration
+
+
+def test_orientation_vector_round_trips_and_picks_the_w_positive_sign():
+    rng = np.random.default_rng(0)
+    q = rng.standard_normal((50, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q = q[np.abs(q[:, 0]) > 0.2]  # float32 sqrt(1 - |v|^2) loses digits as w -> 0
+    back = np.asarray(vector_to_quat(quat_to_vector(jnp.asarray(q))))
+    np.testing.assert_allclose(back, q * np.sign(q[:, :1]), atol=1e-5)
+
+
+def test_demo_has_seven_variables_and_grasps_and_releases_at_the_option_ends():
+    task = PickPlaceTask()
+    demo = demonstration(PickPlaceConfig())
+    assert demo.shape == (task.num_steps + 1, 7)
+    assert demo[task.grasp_step, 6] == pytest.approx(1.0)  # closed at the grasp
+    assert demo[task.release_step, 6] == pytest.approx(1.0)  # still closed at the release
+    assert demo[-1, 6] == pytest.approx(0.0)  # open at the end
+    assert demo[task.release_step - 1, 0] < demo[task.release_step, 0]  # enters along +x
+
+
+def _terms(task, points, t, x, grasped):
+    info = {"grasped": jnp.asarray(grasped)}
+    return {k: float(v) for k, v in task.reward_terms(points, t, x, jnp.zeros(7), info).items()}
+
+
+def test_reward_terms_fire_where_eq7_says():
+    task = PickPlaceTask()
+    demo = demonstration(PickPlaceConfig())
+    points = task.points(demo)
+    off = jnp.asarray(demo[task.grasp_step]).at[0].add(0.03)
+    at_grasp = _terms(task, points, task.grasp_step, off, 1.0)
+    assert at_grasp["grasp"] == pytest.approx(-10 * 0.03, rel=1e-4)
+    assert at_grasp["release"] == 0.0 and at_grasp["terminal"] == 0.0
+    mid = (task.grasp_step + task.release_step) // 2
+    dropped = _terms(task, points, mid, jnp.asarray(demo[mid]), 0.0)
+    held = _terms(task, points, mid, jnp.asarray(demo[mid]), 1.0)
+    assert dropped["hold"] == pytest.approx(-50 * task.dt) and held["hold"] == 0.0
+    before = _terms(task, points, task.grasp_step - 10, jnp.asarray(demo[10]), 0.0)
+    assert before["hold"] == 0.0  # G(t) counts only during the transport
+    low = jnp.asarray(demo[task.release_step - 5]).at[2].add(-0.05)
+    assert _terms(task, points, task.release_step - 5, low, 1.0)["height"] < 0.0
+    tilted = jnp.asarray(demo[mid]).at[3].add(0.1)
+    assert _terms(task, points, mid, tilted, 1.0)["orientation"] < held["orientation"]
+
+
+def test_tiny_pickplace_run_in_mjx(tmp_path):
+    """The whole pipeline on CPU: 7-D pre-training, one training iteration on the UR3 in MJX
+    (1350 control steps of physics), the greedy evaluation, the summary and Figs. 8-11."""
+    out = tmp_path / "pp"
+    cli.main(["train", "pickplace", "--out", str(out), *sum((["--set", s] for s in CPU), [])])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["eval_episodes"] == 1 and summary["nonfinite_episodes"] == 0
+    assert summary["learned_path_length_m"] > 0.5  # the arm moved through the task
+    names = {p.name for p in out.glob("*.png")}
+    assert {"fig8_trajectory.png", "fig11_gripper.png", "curves_success_return.png"} <= names
+
+
+CPU = [
+    "seeds=1",
+    "pretrain_iters=2000",
+    "eval_episodes=1",
+    "train.num_envs=1",
+    "train.iterations=1",
+    "train.iterations_per_chunk=1",
+    "train.sub_updates=2",
+    "train.meta_updates=2",
+    "train.sub_buffer=2000",
+]
