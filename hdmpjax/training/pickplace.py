@@ -108,28 +108,15 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
     states, pre, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, resume, shown)
     train_s = time.time() - start
     iterations = int(np.asarray(jax.device_get(states.iteration))[0])
-    keys = jax.random.split(jax.random.PRNGKey(cfg.seed + 10_000), cfg.seeds * cfg.eval_episodes)
-    keys = keys.reshape(cfg.seeds, cfg.eval_episodes, -1)
-    episodes = evaluate(states, keys)
-    outcome = jax.device_get(jax.vmap(jax.vmap(metrics_fn))(episodes))
-    positions = np.asarray(jax.device_get(episodes.positions[:, 0]))
-    success = np.asarray(outcome["success"])
-    demo_path = float(np.linalg.norm(np.diff(demo[:, :3], axis=0), axis=-1).sum())
+    report, positions = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
     pre = jax.device_get(pre)
     summary = {
         "environment": environment(),
         "case": cfg.case,
-        "success_rate": float(success.mean()),
-        "success_rate_per_seed": success.mean(axis=1).tolist(),
-        "eval_episodes": int(success.size),
-        "demo_path_length_m": demo_path,
+        **report,
+        "demo_path_length_m": float(np.linalg.norm(np.diff(demo[:, :3], axis=0), axis=-1).sum()),
         "pretrained_success": np.asarray(pre["pretrained_success"]).tolist(),
         "pretrained_path_length_m": np.asarray(pre["pretrained_path_length"]).tolist(),
-        "learned_path_length_m": float(np.mean(outcome["path_length"])),
-        "learned_path_length_per_seed_m": np.mean(outcome["path_length"], axis=1).tolist(),
-        "grasp_dist_m": float(np.mean(outcome["grasp_dist"])),
-        "release_dist_m": float(np.mean(outcome["release_dist"])),
-        "nonfinite_episodes": int(np.sum(outcome["nonfinite"])),
         "num_envs": cfg.train.num_envs,
         "seeds": cfg.seeds,
         "iterations": iterations,
@@ -140,3 +127,45 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
     np.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, learned=positions)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: int):
+    """The greedy policy of every seed on ``cfg.eval_episodes`` new episodes (object start noise
+    drawn from ``seed``): success rate, path length, tracking error and reward terms; and the
+    measured 7-D paths of each seed's first episode."""
+    n = cfg.eval_episodes
+    keys = jax.random.split(jax.random.PRNGKey(seed), cfg.seeds * n).reshape(cfg.seeds, n, -1)
+    episodes = evaluate(states, keys)
+    outcome = jax.device_get(jax.vmap(jax.vmap(metrics_fn))(episodes))
+    gap = episodes.positions[..., :3] - episodes.references[..., :3]
+    tracking = np.linalg.norm(np.asarray(jax.device_get(gap)), axis=-1)
+    terms = jax.device_get(episodes.reward_terms)
+    success = np.asarray(outcome["success"])
+    report = {
+        "success_rate": float(success.mean()),
+        "success_rate_per_seed": success.mean(axis=1).tolist(),
+        "eval_episodes": int(success.size),
+        "learned_path_length_m": float(np.mean(outcome["path_length"])),
+        "learned_path_length_per_seed_m": np.mean(outcome["path_length"], axis=1).tolist(),
+        "grasp_dist_m": float(np.mean(outcome["grasp_dist"])),
+        "release_dist_m": float(np.mean(outcome["release_dist"])),
+        "tracking_error_mean_m": float(tracking.mean()),
+        "tracking_error_max_m": float(tracking.max()),
+        "reward_terms": {k: float(np.mean(v)) for k, v in terms.items()},
+        "return": float(np.mean(np.sum(np.asarray(jax.device_get(episodes.extrinsic)), -1))),
+        "nonfinite_episodes": int(np.sum(outcome["nonfinite"])),
+    }
+    return report, np.asarray(jax.device_get(episodes.positions[:, 0]))
+
+
+def restore_run(run: Path, cfg: PickPlaceConfig):
+    """The compiled functions of ``run``'s config and its latest trained states (no training:
+    the states' structure comes from ``jax.eval_shape`` of ``init``)."""
+    from hdmpjax.training import checkpoint
+
+    demo = demonstration(cfg)
+    _, init, _, evaluate, metrics_fn = make_pickplace(cfg, demo)
+    keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
+    like = jax.eval_shape(init, keys)[0]
+    states = checkpoint.restore(run / "checkpoints" / "hrl", like)
+    return evaluate, metrics_fn, states
