@@ -1,4 +1,4 @@
-"""``hdmpjax`` command line: ``train EXP``, ``fit DEMO``, ``plot RUN``, ``bench``.
+"""``hdmpjax`` command line: ``train EXP``, ``eval RUN``, ``fit DEMO``, ``plot RUN``, ``bench``.
 
 ``train`` and ``plot`` run the scripts under ``experiments/`` of a source checkout; ``fit`` works
 on any demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``) or a UR RTDE recording
@@ -61,6 +61,8 @@ def main(argv: list[str] | None = None) -> None:
     sub = parser.add_subparsers(dest="command", required=True)
     train = sub.add_parser("train", help="run an experiment (experiments/EXP.py)")
     train.add_argument("rest", nargs=argparse.REMAINDER)
+    evaluate = sub.add_parser("eval", help="a trained run's greedy policy on new episodes")
+    evaluate.add_argument("rest", nargs=argparse.REMAINDER)
     plot = sub.add_parser("plot", help="redraw a run directory's figures")
     plot.add_argument("rest", nargs=argparse.REMAINDER)
     bench = sub.add_parser("bench", help="run experiments/benchmark.py")
@@ -75,7 +77,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.command == "fit":
         fit(args)
     else:
-        script = {"train": "train.py", "plot": "plot.py", "bench": "benchmark.py"}[args.command]
+        scripts = {"train": "train.py", "eval": "evaluate.py", "plot": "plot.py"}
+        script = scripts.get(args.command, "benchmark.py")
         _script(script, args.rest)
 
 

@@ -66,6 +66,15 @@ def test_tiny_pickplace_run_in_mjx(tmp_path):
     assert summary["learned_path_length_m"] > 0.5  # the arm moved through the task
     names = {p.name for p in out.glob("*.png")}
     assert {"fig8_trajectory.png", "fig11_gripper.png", "curves_success_return.png"} <= names
+    cli.main(["eval", str(out), "--episodes", "1"])  # restores the checkpoint, trains nothing
+    report = json.loads((out / "eval.json").read_text())
+    assert report["eval_episodes"] == 1 and "hold" in report["reward_terms"]
+    assert report["tracking_error_mean_m"] < 0.005  # the UR3 follows the DMP's reference
+
+
+def test_eval_of_a_folder_that_is_no_run_names_the_problem(tmp_path):
+    with pytest.raises(SystemExit, match="is not a run directory: it has no run.json"):
+        cli.main(["eval", str(tmp_path)])
 
 
 CPU = [

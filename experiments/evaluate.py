@@ -1,0 +1,56 @@
+"""``python experiments/evaluate.py RUN [--episodes N] [--seed S]``: a trained run's greedy policy
+on new episodes (new object start noise), written to ``RUN/eval.json``.
+
+Reads ``RUN/run.json`` (experiment and overrides) and the latest checkpoint; trains nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path)
+    parser.add_argument("--episodes", type=int, default=64, help="episodes per seed")
+    parser.add_argument("--seed", type=int, default=20_000, help="PRNG seed of the episodes")
+    args = parser.parse_args(argv)
+    record = args.run / "run.json"
+    if not record.exists():
+        sys.exit(f"error: {args.run} is not a run directory: it has no run.json")
+    saved = json.loads(record.read_text())
+    sys.path.insert(0, str(HERE))
+    from train import RUNNERS, load_experiment
+
+    from hdmpjax.overrides import apply_overrides
+    from hdmpjax.training.pickplace import evaluate_policy, restore_run
+
+    if RUNNERS.get(saved["experiment"]) != "run_pickplace":
+        sys.exit(
+            f"error: eval is implemented for pickplace and pickplace_case2, not "
+            f"{saved['experiment']!r} (its summary.json holds the training run's evaluation)"
+        )
+    cfg = apply_overrides(load_experiment(saved["experiment"]).config(), saved["overrides"])
+    cfg = dataclasses.replace(cfg, eval_episodes=args.episodes)
+    try:
+        evaluate, metrics_fn, states = restore_run(args.run, cfg)
+    except FileNotFoundError as err:
+        sys.exit(f"error: {err}")
+    except (ValueError, KeyError, TypeError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
+    report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, args.seed)
+    report["seed"] = args.seed
+    (args.run / "eval.json").write_text(json.dumps(report, indent=2))
+    print(json.dumps(report, indent=1))
+    print(f"wrote {args.run / 'eval.json'}")
+
+
+if __name__ == "__main__":
+    main()
