@@ -152,6 +152,9 @@ def main() -> None:
     if args.check:
         result["check"] = check_playback(env)
         print("check", result["check"], flush=True)
+    for threads in sorted({1, args.threads}):  # the baseline first: it must not be timed out
+        result["c_rollout"].append(bench_c(env, args.c_batch, args.nstep, threads, args.repeats))
+        print("c_rollout", result["c_rollout"][-1], flush=True)
     for b in args.batches:
         result["physics"].append(bench_physics(env, b, args.nstep, args.repeats))
         print("physics", result["physics"][-1], flush=True)
@@ -160,11 +163,6 @@ def main() -> None:
             print("env", result["env"][-1], flush=True)
         with open(args.out, "w") as f:
             json.dump(result, f, indent=1)
-    for threads in sorted({1, args.threads}):
-        result["c_rollout"].append(bench_c(env, args.c_batch, args.nstep, threads, args.repeats))
-        print("c_rollout", result["c_rollout"][-1], flush=True)
-    with open(args.out, "w") as f:
-        json.dump(result, f, indent=1)
 
 
 if __name__ == "__main__":
