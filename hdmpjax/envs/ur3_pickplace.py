@@ -26,10 +26,10 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from flax import struct
-from jaxtyping import Array, Float
 from mujoco import mjx
 
 from hdmpjax.robot import kinematics
+from hdmpjax.typing import Array, Float
 
 MJCF_PATH = Path(__file__).resolve().parents[2] / "mjcf" / "pickplace.xml"
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")

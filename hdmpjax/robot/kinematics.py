@@ -24,7 +24,8 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-from jaxtyping import Array, Bool, Float
+
+from hdmpjax.typing import Array, Bool, Float
 
 # UR3 (CB3) DH table, UR3.md §1 (S1, S9).
 D = (0.1519, 0.0, 0.0, 0.11235, 0.08535, 0.0819)

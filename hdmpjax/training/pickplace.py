@@ -108,7 +108,7 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
     states, pre, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, resume, shown)
     train_s = time.time() - start
     iterations = int(np.asarray(jax.device_get(states.iteration))[0])
-    report, positions = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
+    report, first = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
     pre = jax.device_get(pre)
     summary = {
         "environment": environment(),
@@ -124,18 +124,27 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
         "wall_s": time.time() - start,
         "train_episodes_per_s": iterations * cfg.train.num_envs * cfg.seeds / train_s,
     }
-    np.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, learned=positions)
+    np.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, **first)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 
 
 def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: int):
     """The greedy policy of every seed on ``cfg.eval_episodes`` new episodes (object start noise
-    drawn from ``seed``): success rate, path length, tracking error and reward terms; and the
-    measured 7-D paths of each seed's first episode."""
+    drawn from ``seed``): success rate, path length, tracking error and reward terms; and of each
+    seed's first episode the measured and the reference 7-D paths and the object's start."""
     n = cfg.eval_episodes
     keys = jax.random.split(jax.random.PRNGKey(seed), cfg.seeds * n).reshape(cfg.seeds, n, -1)
     episodes = evaluate(states, keys)
+    env = UR3PickPlace(EnvConfig(object_pos=CASES[cfg.case][0], object_noise=cfg.object_noise))
+    # HierarchicalAgent.start resets the plant with the second half of the episode key.
+    plant_keys = jax.vmap(lambda k: jax.random.split(k)[1])(keys[:, 0])
+    starts = jax.vmap(env.reset)(plant_keys).data.qpos[:, env.object_qadr : env.object_qadr + 3]
+    first = {
+        "learned": np.asarray(jax.device_get(episodes.positions[:, 0])),
+        "learned_reference": np.asarray(jax.device_get(episodes.references[:, 0])),
+        "learned_object_start": np.asarray(jax.device_get(starts)),
+    }
     outcome = jax.device_get(jax.vmap(jax.vmap(metrics_fn))(episodes))
     gap = episodes.positions[..., :3] - episodes.references[..., :3]
     tracking = np.linalg.norm(np.asarray(jax.device_get(gap)), axis=-1)
@@ -155,7 +164,7 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
         "return": float(np.mean(np.sum(np.asarray(jax.device_get(episodes.extrinsic)), -1))),
         "nonfinite_episodes": int(np.sum(outcome["nonfinite"])),
     }
-    return report, np.asarray(jax.device_get(episodes.positions[:, 0]))
+    return report, first
 
 
 def restore_run(run: Path, cfg: PickPlaceConfig):
