@@ -34,18 +34,27 @@ def init(example: Any, capacity: int) -> BufferState:
     return BufferState(data=data, position=jnp.zeros((), jnp.int32), size=jnp.zeros((), jnp.int32))
 
 
-def add(buffer: BufferState, batch: Any) -> BufferState:
-    """Writes a batch (leaves with a leading axis ``n <= capacity``) at the ring position."""
+def add(buffer: BufferState, batch: Any, valid: Array | None = None) -> BufferState:
+    """Writes a batch (leaves with a leading axis ``n <= capacity``) at the ring position.
+
+    ``valid`` (n,) bool, optional: only those rows are written, packed in order (a row that is
+    not valid, e.g. from a non-finite episode, never reaches the buffer).
+    """
     n = jax.tree_util.tree_leaves(batch)[0].shape[0]
     capacity = buffer.capacity
     if n > capacity:
         raise ValueError(f"batch of {n} transitions does not fit a buffer of {capacity}")
-    index = (buffer.position + jnp.arange(n)) % capacity
-    data = jax.tree_util.tree_map(lambda d, b: d.at[index].set(b), buffer.data, batch)
+    if valid is None:
+        index, count = (buffer.position + jnp.arange(n)) % capacity, n
+    else:
+        offset = jnp.cumsum(valid.astype(jnp.int32)) - 1
+        index = jnp.where(valid, (buffer.position + offset) % capacity, capacity)  # dropped
+        count = jnp.sum(valid.astype(jnp.int32))
+    data = jax.tree_util.tree_map(lambda d, b: d.at[index].set(b, mode="drop"), buffer.data, batch)
     return BufferState(
         data=data,
-        position=(buffer.position + n) % capacity,
-        size=jnp.minimum(buffer.size + n, capacity),
+        position=(buffer.position + count) % capacity,
+        size=jnp.minimum(buffer.size + count, capacity),
     )
 
 

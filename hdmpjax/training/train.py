@@ -6,6 +6,11 @@ writes their transitions into the device replay buffers, then takes ``sub_update
 ``meta_updates`` DDPG steps (Algorithm 1 updates once per environment step; batching the same
 number of updates after a batch of episodes is the usual vectorised form). A deterministic
 evaluation episode closes each iteration. ``vmap`` over seeds happens outside.
+
+Faults: every episode starts from the plant's reset, so a state that turns non-finite (a
+physics blow-up) ends with its episode; that episode's transitions are not written to either
+buffer, its metrics are left out of the ``explore_*`` means, and ``nonfinite_episodes`` counts
+it.
 """
 
 from __future__ import annotations
@@ -84,6 +89,17 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
     def flat(tree):
         return jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), tree)
 
+    def finite_episodes(episodes) -> Array:
+        """(num_envs,) bool: the episode's transitions and measured path are all finite."""
+        leaves = jax.tree_util.tree_leaves((episodes.sub, episodes.meta, episodes.positions))
+        per_leaf = [jnp.all(jnp.isfinite(x.reshape(x.shape[0], -1)), axis=1) for x in leaves]
+        return jnp.all(jnp.stack(per_leaf), axis=0)
+
+    def per_step(finite: Array, transitions) -> Array:
+        """The episode mask repeated over the episode's transitions, as ``flat`` lays them."""
+        steps = jax.tree_util.tree_leaves(transitions)[0].shape[1]
+        return jnp.repeat(finite, steps)
+
     def init(key: Array, sub_actor: dict, meta_actor: dict) -> TrainState:
         key, key_sub, key_meta, key_roll = jax.random.split(key, 4)
         empty = {"params": {}}
@@ -123,8 +139,11 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         key, key_roll, key_sub, key_meta, key_eval = jax.random.split(ts.key, 5)
         progress = jnp.minimum(ts.iteration / max(cfg.iterations - 1, 1), 1.0)
         episodes = rollouts(ts.agent, key_roll, 1.0 - (1.0 - cfg.final_noise) * progress)
-        sub_buffer = replay.add(ts.sub_buffer, flat(episodes.sub))
-        meta_buffer = replay.add(ts.meta_buffer, flat(episodes.meta))
+        finite = finite_episodes(episodes)
+        sub_buffer = replay.add(ts.sub_buffer, flat(episodes.sub), per_step(finite, episodes.sub))
+        meta_buffer = replay.add(
+            ts.meta_buffer, flat(episodes.meta), per_step(finite, episodes.meta)
+        )
         move = ts.iteration >= cfg.actor_delay
         sub, sub_metrics = learn(
             agent.sub, ts.agent.sub, sub_buffer, key_sub, cfg.sub_updates, move
@@ -137,11 +156,13 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         state = AgentState(sub=sub, meta=meta)
         greedy = agent.episode(state, reward_fn, x0, key_eval, 0.0)
         explored = jax.vmap(metrics_fn)(episodes)
+        explored = jax.tree_util.tree_map(lambda v: jnp.where(finite, v, jnp.nan), explored)
         metrics = {
+            "nonfinite_episodes": jnp.sum(~finite).astype(jnp.float32),
             "explore_return": jnp.mean(jnp.sum(episodes.extrinsic, axis=-1)),
             "eval_return": jnp.sum(greedy.extrinsic),
             **metrics_fn(greedy),
-            **{f"explore_{k}": jnp.mean(v) for k, v in explored.items()},
+            **{f"explore_{k}": jnp.nanmean(v) for k, v in explored.items()},
             **{f"r_{k}": v for k, v in greedy.reward_terms.items()},
             **{f"sub_{k}": jnp.mean(v) for k, v in sub_metrics.items()},
             **{f"meta_{k}": jnp.mean(v) for k, v in meta_metrics.items()},
