@@ -1,5 +1,6 @@
-"""``python experiments/evaluate.py RUN [--episodes N] [--seed S]``: a trained run's greedy policy
-on new episodes (new object start noise), written to ``RUN/eval.json``.
+"""``python experiments/evaluate.py RUN [--episodes N] [--seed S] [--checkpoint best]``: a
+trained run's greedy policy on new episodes (new object start noise), written to
+``RUN/eval.json``.
 
 Reads ``RUN/run.json`` (experiment and overrides) and the latest checkpoint; trains nothing.
 """
@@ -20,6 +21,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("run", type=Path)
     parser.add_argument("--episodes", type=int, default=64, help="episodes per seed")
     parser.add_argument("--seed", type=int, default=20_000, help="PRNG seed of the episodes")
+    parser.add_argument(
+        "--checkpoint",
+        choices=("latest", "best"),
+        default="latest",
+        help="the newest checkpoint or the best by greedy return",
+    )
     args = parser.parse_args(argv)
     record = args.run / "run.json"
     if not record.exists():
@@ -39,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     cfg = apply_overrides(load_experiment(saved["experiment"]).config(), saved["overrides"])
     cfg = dataclasses.replace(cfg, eval_episodes=args.episodes)
     try:
-        evaluate, metrics_fn, states = restore_run(args.run, cfg)
+        evaluate, metrics_fn, states = restore_run(args.run, cfg, args.checkpoint)
     except FileNotFoundError as err:
         sys.exit(f"error: {err}")
     except (ValueError, KeyError, TypeError) as err:
@@ -47,6 +54,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
     report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, args.seed)
     report["seed"] = args.seed
+    report["checkpoint"] = args.checkpoint
     (args.run / "eval.json").write_text(json.dumps(report, indent=2))
     print(json.dumps(report, indent=1))
     print(f"wrote {args.run / 'eval.json'}")

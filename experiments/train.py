@@ -53,6 +53,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     from hdmpjax.overrides import ConfigError, apply_overrides
+    from hdmpjax.robot.reach import UnreachableGoal
     from hdmpjax.training import generalize, pickplace, reach, runner
 
     if args.resume is not None:
@@ -92,7 +93,7 @@ def main(argv: list[str] | None = None) -> None:
             summary = getattr(module, RUNNERS[args.exp])(cfg, out, resume=resume)
         else:
             summary = getattr(module, RUNNERS[args.exp])(cfg, out)
-    except runner.ResumeError as err:
+    except (runner.ResumeError, UnreachableGoal) as err:
         sys.exit(f"error: {err}")
     import plot
 

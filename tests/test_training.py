@@ -45,6 +45,23 @@ def test_run_directory_holds_config_metrics_checkpoints_and_summary(tiny_run):
     assert summary["environment"]["jax"] == jax.__version__
 
 
+def test_checkpoints_keep_the_newest_and_the_best_by_greedy_return(tiny_run):
+    cfg, out, _ = tiny_run
+    rows = [r for r in csv.DictReader((out / "metrics.csv").open()) if r["agent"] == "hrl"]
+    chunk = cfg.train.iterations_per_chunk
+    ends = {}  # chunk end -> mean greedy return over seeds at that chunk's last iteration
+    for r in rows:
+        if (int(r["iteration"]) + 1) % chunk == 0:
+            ends.setdefault(int(r["iteration"]) + 1, []).append(float(r["eval_return"]))
+    best_step = max(ends, key=lambda k: np.mean(ends[k]))
+    record = json.loads((out / "checkpoints" / "hrl_best.json").read_text())
+    assert record["step"] == best_step
+    assert record["eval_return"] == pytest.approx(np.mean(ends[best_step]), rel=1e-5)
+    assert (out / "checkpoints" / "hrl_best" / str(best_step)).is_dir()
+    kept = sorted(int(p.name) for p in (out / "checkpoints" / "hrl").iterdir() if p.name.isdigit())
+    assert kept == sorted(ends)[-cfg.train.keep_checkpoints :]
+
+
 def test_seeds_differ_and_results_are_finite(tiny_run):
     _, _, summary = tiny_run
     d1 = np.asarray(summary["hrl"]["via1_dist_m"])

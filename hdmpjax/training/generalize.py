@@ -18,6 +18,8 @@ import jax
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.robot.reach import check_reachable
 from hdmpjax.tasks.reach import ReachTask
 from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.training.logging import CSVLog
@@ -52,8 +54,10 @@ def first_within(log: Path, agent: str, seeds: int, radius: float) -> list[int |
 
 
 def run_generalize(cfg: GeneralizeConfig, out: Path) -> dict:
-    prepare_run_dir(cfg, out, resume=False)
     demo_full = DEMOS[cfg.demo](cfg.demo_seed)
+    goals = {f"P{k + 1}": target for k, target in enumerate(cfg.targets)}
+    check_reachable(goals, demo_full.orientation[-1], UR3PickPlace().home_q)
+    prepare_run_dir(cfg, out, resume=False)
     demo = np.asarray(demo_full.position)
     plant = make_plant(demo_full.orientation[0]) if cfg.physics else None
     log = CSVLog(out / "metrics.csv")

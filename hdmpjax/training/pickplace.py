@@ -167,14 +167,18 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
     return report, first
 
 
-def restore_run(run: Path, cfg: PickPlaceConfig):
-    """The compiled functions of ``run``'s config and its latest trained states (no training:
-    the states' structure comes from ``jax.eval_shape`` of ``init``)."""
+def restore_run(run: Path, cfg: PickPlaceConfig, which: str = "latest"):
+    """The compiled functions of ``run``'s config and its trained states, the ``latest`` or the
+    ``best`` checkpoint (no training: the states' structure comes from ``jax.eval_shape``)."""
     from hdmpjax.training import checkpoint
 
     demo = demonstration(cfg)
     _, init, _, evaluate, metrics_fn = make_pickplace(cfg, demo)
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
     like = jax.eval_shape(init, keys)[0]
-    states = checkpoint.restore(run / "checkpoints" / "hrl", like)
+    if which not in ("latest", "best"):
+        raise ValueError(f"checkpoint must be 'latest' or 'best', not {which!r}")
+    states = checkpoint.restore(
+        run / "checkpoints" / ("hrl" if which == "latest" else "hrl_best"), like
+    )
     return evaluate, metrics_fn, states

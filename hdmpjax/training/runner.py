@@ -55,6 +55,28 @@ def prepare_run_dir(cfg, out: Path, resume: bool) -> None:
     (out / "config.json").write_text(text)
 
 
+class Best:
+    """The best checkpoint so far by the greedy return (mean over seeds at a chunk's end), in
+    ``checkpoints/<name>_best`` with its step and return in ``checkpoints/<name>_best.json``
+    (read back on resume, so resuming keeps the same best)."""
+
+    def __init__(self, root: Path, name: str):
+        self.directory = root / f"{name}_best"
+        self.record = root / f"{name}_best.json"
+        self.value = -np.inf
+        if self.record.exists():
+            self.value = json.loads(self.record.read_text())["eval_return"]
+
+    def offer(self, step: int, value: float, states) -> None:
+        if not value > self.value:  # NaN never becomes the best
+            return
+        checkpoint.save(self.directory, step, states, keep=1)
+        tmp = self.record.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"step": step, "eval_return": value}))
+        tmp.replace(self.record)  # atomic: a killed write leaves the old record
+        self.value = value
+
+
 def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bool, shown):
     """The host loop of one agent: compiled chunks, CSV rows, a checkpoint after every chunk.
 
@@ -69,6 +91,7 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
         done = checkpoint.latest_step(directory)
         states = checkpoint.restore(directory, states, done)
         log.drop_after(name, done)
+    best = Best(out / "checkpoints", name)
     progress = Progress(cfg.train.iterations, name)
     started = time.time()
     while done < cfg.train.num_chunks * cfg.train.iterations_per_chunk:
@@ -79,7 +102,8 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
         metrics = jax.device_get(metrics)
         log.write(name, done, metrics)
         done += cfg.train.iterations_per_chunk
-        checkpoint.save(directory, done, states, keep=2)
+        checkpoint.save(directory, done, states, keep=cfg.train.keep_checkpoints)
+        best.offer(done, float(np.mean(metrics["eval_return"][:, -1])), states)
         progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
     return states, pre_losses, pre_positions
 

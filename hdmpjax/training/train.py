@@ -48,6 +48,8 @@ class TrainConfig:
     """Capacity of the sub-controller replay buffer."""
     meta_buffer: int = 20_000
     """Capacity of the meta-controller replay buffer."""
+    keep_checkpoints: int = 3
+    """Checkpoints kept (the newest); the best by greedy return is kept apart."""
     time_limit_s: float = 0.0
     """Stop after the first chunk that ends past this wall time [s] and go on to the evaluation
     (0: no limit); the summary says how many iterations ran."""

@@ -1,0 +1,29 @@
+"""Configs are checked before anything compiles or writes: goals outside the UR3's reach."""
+
+import numpy as np
+import pytest
+
+from hdmpjax.demo import ur3_demos
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.overrides import apply_overrides
+from hdmpjax.robot.reach import UnreachableGoal, check_reachable
+from hdmpjax.training.generalize import GeneralizeConfig, run_generalize
+
+
+def test_the_papers_targets_are_reachable_and_a_far_goal_is_named():
+    demo = ur3_demos.initial_reach()
+    home = UR3PickPlace().home_q
+    cfg = GeneralizeConfig()
+    check_reachable({f"P{k}": t for k, t in enumerate(cfg.targets)}, demo.orientation[-1], home)
+    with pytest.raises(UnreachableGoal, match=r"goal far at \[0.9, 0.0, 0.2\] m is outside"):
+        check_reachable({"far": (0.9, 0.0, 0.2)}, demo.orientation[-1], home)
+    with pytest.raises(UnreachableGoal, match="3 finite numbers"):
+        check_reachable({"bad": (0.2, np.nan, 0.2)}, demo.orientation[-1], home)
+
+
+def test_generalize_to_an_unreachable_target_fails_before_writing_anything(tmp_path):
+    cfg = apply_overrides(GeneralizeConfig(), ["targets=((0.25, -0.3, 0.22), (0.0, 0.0, 0.95))"])
+    out = tmp_path / "run"
+    with pytest.raises(UnreachableGoal, match="goal P2 at"):
+        run_generalize(cfg, out)
+    assert not out.exists()
