@@ -1,8 +1,8 @@
-"""``hdmpjax`` command line: ``train EXP``, ``eval RUN``, ``fit DEMO``, ``plot RUN``, ``bench``.
+"""``hdmpjax`` command line: ``train EXP``, ``eval RUN``, ``render RUN``, ``fit DEMO``, ``plot``.
 
-``train`` and ``plot`` run the scripts under ``experiments/`` of a source checkout; ``fit`` works
-on any demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``) or a UR RTDE recording
-(``hdmpjax.demo.rtde``, recognised by its ``actual_TCP_pose_0`` column).
+``train``, ``eval``, ``render``, ``plot`` and ``bench`` run the scripts under ``experiments/`` of
+a source checkout; ``fit`` works on any demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``)
+or a UR RTDE recording (``hdmpjax.demo.rtde``, recognised by its ``actual_TCP_pose_0`` column).
 """
 
 from __future__ import annotations
@@ -14,6 +14,14 @@ import sys
 from pathlib import Path
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+SCRIPTS = {
+    "train": "train.py",
+    "eval": "evaluate.py",
+    "render": "render.py",
+    "plot": "plot.py",
+    "bench": "benchmark.py",
+}
+"""Subcommands that hand all their arguments to a script under experiments/."""
 
 
 def _script(name: str, argv: list[str]) -> None:
@@ -57,12 +65,18 @@ def fit(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] in SCRIPTS:  # before argparse, which would take a leading --option
+        _script(SCRIPTS[argv[0]], argv[1:])
+        return
     parser = argparse.ArgumentParser(prog="hdmpjax", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     train = sub.add_parser("train", help="run an experiment (experiments/EXP.py)")
     train.add_argument("rest", nargs=argparse.REMAINDER)
     evaluate = sub.add_parser("eval", help="a trained run's greedy policy on new episodes")
     evaluate.add_argument("rest", nargs=argparse.REMAINDER)
+    render = sub.add_parser("render", help="MP4 + key-frame strip of a run's episode or a demo")
+    render.add_argument("rest", nargs=argparse.REMAINDER)
     plot = sub.add_parser("plot", help="redraw a run directory's figures")
     plot.add_argument("rest", nargs=argparse.REMAINDER)
     bench = sub.add_parser("bench", help="run experiments/benchmark.py")
@@ -73,13 +87,8 @@ def main(argv: list[str] | None = None) -> None:
     fit_p.add_argument("--basis", type=int, default=50, help="number of RBF basis functions")
     fit_p.add_argument("--gripper-column", default=None, help="gripper column of an RTDE CSV")
     fit_p.add_argument("--formulation", default="paper", choices=("paper", "unscaled", "pastor"))
-    args = parser.parse_args(argv)
-    if args.command == "fit":
-        fit(args)
-    else:
-        scripts = {"train": "train.py", "eval": "evaluate.py", "plot": "plot.py"}
-        script = scripts.get(args.command, "benchmark.py")
-        _script(script, args.rest)
+    args = parser.parse_args(argv)  # the script subcommands are listed for --help only
+    fit(args)
 
 
 if __name__ == "__main__":

@@ -8,6 +8,8 @@ only.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -16,8 +18,16 @@ import numpy as np
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 
 
-def playback(env: UR3PickPlace, actions: np.ndarray, object_pos: np.ndarray | None = None) -> dict:
+def playback(
+    env: UR3PickPlace,
+    actions: np.ndarray,
+    object_pos: np.ndarray | None = None,
+    on_step: Callable[[int, mujoco.MjData], None] | None = None,
+) -> dict:
     """Runs actions (T, 8) from the home keyframe; returns per-step arrays.
+
+    ``on_step(t, data)``, if given, is called after control step t (0-based) with the live
+    ``MjData`` (e.g. to render it; ``hdmpjax.render``); it must not modify the data.
 
     Returns:
       dict with tcp (T, 3) reached TCP, tcp_err (T,), ik_pos_err (T,), object_pos (T, 3),
@@ -36,7 +46,7 @@ def playback(env: UR3PickPlace, actions: np.ndarray, object_pos: np.ndarray | No
     out = {
         k: [] for k in ("tcp", "tcp_err", "ik_pos_err", "object_pos", "object_upright", "arm_force")
     }
-    for a in np.asarray(actions):
+    for t, a in enumerate(np.asarray(actions)):
         res = targets(q_ref, jnp.asarray(a))
         for s in range(n):
             d.ctrl[:] = np.asarray(ctrl_fn(q_ref, res.q, (s + 1) / n, a[7]))
@@ -50,6 +60,8 @@ def playback(env: UR3PickPlace, actions: np.ndarray, object_pos: np.ndarray | No
         out["object_pos"].append(d.xpos[env.object_body].copy())
         out["object_upright"].append(1.0 - 2.0 * (xq[1] ** 2 + xq[2] ** 2))
         out["arm_force"].append(d.actuator_force[env.arm_act].copy())
+        if on_step is not None:
+            on_step(t, d)
     result = {k: np.asarray(v) for k, v in out.items()}
     result["nonfinite"] = not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
     return result

@@ -1,0 +1,122 @@
+"""``python experiments/render.py RUN | --demo case1|case2|DEMO.npz``: an MP4 and a PNG strip of key
+frames of a pick-and-place episode, played through C MuJoCo with the env's controller.
+
+``RUN``: the first evaluation episode of seed ``--seed-index`` of a trained pick-and-place run
+(``trajectories.npz``: ``learned_reference``, the DMP's 7-D reference, and
+``learned_object_start``); written to ``RUN/render.mp4`` and ``RUN/render_strip.png``.
+``--demo``: the demonstration itself (``experiments/demos/ur3_pickplace_case{1,2}.npz`` or an NPZ
+with ``position``, ``orientation``, ``gripper``), no training needed; written under ``runs/``.
+Headless GL and the ffmpeg dependency: ``hdmpjax/render.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+DEMOS = HERE / "demos"
+
+
+def run_episode(run: Path, seed_index: int) -> tuple[np.ndarray, np.ndarray]:
+    """(T + 1, 7) reference and (3,) object start of a run's seed; exits naming what is missing."""
+    if not run.is_dir():
+        sys.exit(f"error: {run} is not a directory")
+    path = run / "trajectories.npz"
+    if not path.exists():
+        sys.exit(
+            f"error: {run} has no trajectories.npz: not a finished pick-and-place run directory "
+            "(hdmpjax train pickplace writes it at the end of training)"
+        )
+    record = run / "run.json"
+    experiment = json.loads(record.read_text())["experiment"] if record.exists() else "pickplace"
+    data = np.load(path)
+    for key in ("learned_reference", "learned_object_start"):
+        if key not in data:
+            sys.exit(
+                f"error: {path} has no {key!r} (a run written before it was recorded); re-run the "
+                f"training (hdmpjax train {experiment} ...) to write it"
+            )
+    reference, starts = data["learned_reference"], data["learned_object_start"]
+    if not 0 <= seed_index < len(reference):
+        sys.exit(f"error: --seed-index {seed_index} out of range: {len(reference)} seeds in {run}")
+    return reference[seed_index], starts[seed_index]
+
+
+def demo_episode(demo: str, object_pos: list[float] | None) -> tuple[np.ndarray, np.ndarray]:
+    """(T + 1, 7) reference of a demo NPZ (case1, case2 or a path) and the object start."""
+    from hdmpjax.demo import ur3_demos
+    from hdmpjax.tasks.ur3_plant import pose_reference
+
+    path = DEMOS / f"ur3_pickplace_{demo}.npz" if demo in ("case1", "case2") else Path(demo)
+    if not path.exists():
+        sys.exit(f"error: demo {demo!r} not found: give case1, case2 or an NPZ file")
+    data = np.load(path)
+    missing = [k for k in ("position", "orientation", "gripper") if k not in data]
+    if missing:
+        sys.exit(f"error: {path} lacks {missing} (hdmpjax.demo.ur3_demos.write_demos format)")
+    reference = pose_reference(data["position"], data["orientation"], data["gripper"])
+    if object_pos is None:
+        case2 = "case2" in path.stem
+        object_pos = ur3_demos.OBJECT_CASE2 if case2 else ur3_demos.OBJECT_CASE1
+    return np.asarray(reference), np.asarray(object_pos, np.float64)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path, nargs="?", help="a pick-and-place run directory")
+    parser.add_argument("--demo", help="case1, case2 or a demo NPZ instead of a run")
+    parser.add_argument("--object-pos", type=float, nargs=3, help="object start of a --demo [m]")
+    parser.add_argument("--seed-index", type=int, default=0, help="which seed of the run")
+    parser.add_argument("--fps", type=float, default=25.0, help="frames per second (real time)")
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--frames", type=int, default=6, help="key frames in the PNG strip")
+    parser.add_argument("--max-steps", type=int, help="render only the first N control steps")
+    parser.add_argument("--out", type=Path, help="MP4 path; the strip goes next to it")
+    args = parser.parse_args(argv)
+    if (args.run is None) == (args.demo is None):
+        parser.error("give either a run directory or --demo")
+    from hdmpjax import render  # first: it picks the GL backend before mujoco is imported
+
+    if args.run is not None:
+        reference, object_pos = run_episode(args.run, args.seed_index)
+        out = args.out or args.run / "render.mp4"
+    else:
+        reference, object_pos = demo_episode(args.demo, args.object_pos)
+        out = args.out or Path("runs") / f"render-{Path(args.demo).stem}.mp4"
+    try:
+        render.ffmpeg_exe()
+    except RuntimeError as err:
+        sys.exit(f"error: {err}")
+    from hdmpjax.envs.ur3_pickplace import PickPlaceConfig, UR3PickPlace
+
+    env = UR3PickPlace(PickPlaceConfig(object_pos=tuple(float(v) for v in object_pos)))
+    actions = render.reference_actions(reference[1:])[: args.max_steps]  # row 0 is the start
+    every = max(1, round(1.0 / (args.fps * env.config.ctrl_dt)))
+    start = time.perf_counter()
+    try:
+        video = render.frames(env, actions, object_pos, every, args.width, args.height)
+    except RuntimeError as err:
+        sys.exit(f"error: {err}")
+    seconds = time.perf_counter() - start
+    strip = out.with_name(out.stem + "_strip.png")
+    render.write_mp4(video, out, fps=1.0 / (every * env.config.ctrl_dt))
+    render.write_strip(video, strip, args.frames)
+    report = {
+        "mp4": str(out),
+        "strip": str(strip),
+        "control_steps": len(actions),
+        "frames": len(video),
+        "render_s": round(seconds, 2),
+    }
+    print(json.dumps(report, indent=1))
+
+
+if __name__ == "__main__":
+    main()
