@@ -1,4 +1,7 @@
-"""Host-side metric sinks: CSV rows and progress lines (takes device_get'd values only)."""
+"""Host-side metric sinks: CSV rows, TensorBoard event files and progress lines.
+
+They take device_get'd values only.
+"""
 
 from __future__ import annotations
 
@@ -9,12 +12,25 @@ from pathlib import Path
 
 import numpy as np
 
+from hdmpjax.training.tensorboard import EventWriter
+
 
 class CSVLog:
-    """Appends one row per (iteration, agent, seed) to ``metrics.csv``."""
+    """Appends one row per (iteration, agent, seed) to ``metrics.csv``, and the same values to
+    TensorBoard event files beside it, one TensorBoard run per agent and seed.
 
-    def __init__(self, path: Path):
+    The events go to ``<run dir>/tensorboard/<agent>/seed<s>/`` (``tensorboard --logdir
+    RUN/tensorboard``; no TensorBoard needed to write them, ``tensorboard.read_scalars`` reads
+    them), tagged by the metric keys, with the iteration as step. Each process adds new event
+    files, which begin with a session start at the first iteration they log, so TensorBoard drops
+    the points a killed process logged after its last checkpoint (as ``drop_after`` does for the
+    CSV) and merges the rest.
+    """
+
+    def __init__(self, path: Path, tensorboard: bool = True):
         self.path = path
+        self.tensorboard_dir = path.parent / "tensorboard" if tensorboard else None
+        self._writers: dict[tuple[str, int], EventWriter] = {}
         self._fields: list[str] | None = None
         if path.exists():
             with path.open() as fh:
@@ -22,6 +38,9 @@ class CSVLog:
 
     def drop_after(self, agent: str, iteration: int) -> None:
         """Removes ``agent``'s rows from ``iteration`` on (written after the last checkpoint)."""
+        for (name, _), writer in self._writers.items():
+            if name == agent:
+                writer.session_start(iteration)
         if not self.path.exists():
             return
         with self.path.open() as fh:
@@ -41,6 +60,7 @@ class CSVLog:
             raise ValueError(f"metrics {sorted(extra)} are not columns of {self.path}")
         seeds, iterations = np.shape(next(iter(metrics.values())))
         nan = np.full((seeds, iterations), np.nan)
+        given = sorted(metrics)
         metrics = {n: metrics.get(n, nan) for n in names}
         with self.path.open("a", newline="") as fh:
             writer = csv.writer(fh)
@@ -50,6 +70,26 @@ class CSVLog:
                 for s in range(seeds):
                     values = [f"{float(metrics[n][s, i]):.6g}" for n in names]
                     writer.writerow([first_iteration + i, agent, s, *values])
+        if self.tensorboard_dir is None:
+            return
+        for s in range(seeds):
+            events = self._writer(agent, s, first_iteration)
+            for i in range(iterations):
+                events.scalars(first_iteration + i, {n: float(metrics[n][s, i]) for n in given})
+
+    def _writer(self, agent: str, seed: int, first_iteration: int) -> EventWriter:
+        if (agent, seed) not in self._writers:
+            assert self.tensorboard_dir is not None
+            writer = EventWriter(self.tensorboard_dir / agent / f"seed{seed}")
+            writer.session_start(first_iteration)
+            self._writers[agent, seed] = writer
+        return self._writers[agent, seed]
+
+    def close(self) -> None:
+        """Closes the event files (each is flushed after every write, so this is optional)."""
+        for writer in self._writers.values():
+            writer.close()
+        self._writers.clear()
 
 
 class Progress:
