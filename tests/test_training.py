@@ -56,7 +56,8 @@ def test_checkpoints_keep_the_newest_and_the_best_by_greedy_return(tiny_run):
     best_step = max(ends, key=lambda k: np.mean(ends[k]))
     record = json.loads((out / "checkpoints" / "hrl_best.json").read_text())
     assert record["step"] == best_step
-    assert record["eval_return"] == pytest.approx(np.mean(ends[best_step]), rel=1e-5)
+    # the CSV holds 6 significant digits
+    assert record["eval_return"] == pytest.approx(np.mean(ends[best_step]), rel=1e-4)
     assert (out / "checkpoints" / "hrl_best" / str(best_step)).is_dir()
     kept = sorted(int(p.name) for p in (out / "checkpoints" / "hrl").iterdir() if p.name.isdigit())
     assert kept == sorted(ends)[-cfg.train.keep_checkpoints :]
