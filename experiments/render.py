@@ -1,6 +1,9 @@
 """``python experiments/render.py RUN | --demo case1|case2|DEMO.npz``: an MP4 and a PNG strip of key
 frames of a pick-and-place episode, played through C MuJoCo with the env's controller.
 
+A ``viapoint`` run (paper sec. IV has no robot) is drawn instead as its 3-D paths growing step
+by step (demonstration, HRL and flat DDPG of seed 0, the via-points), with matplotlib.
+
 ``RUN``: the first evaluation episode of seed ``--seed-index`` of a trained pick-and-place run
 (``trajectories.npz``: ``learned_reference``, the DMP's 7-D reference, and
 ``learned_object_start``); written to ``RUN/render.mp4`` and ``RUN/render_strip.png``.
@@ -48,6 +51,41 @@ def run_episode(run: Path, seed_index: int) -> tuple[np.ndarray, np.ndarray]:
     return reference[seed_index], starts[seed_index]
 
 
+def viapoint_frames(run: Path, width: int, height: int, max_steps: int | None) -> np.ndarray:
+    """Frames of the via-point task (paper sec. IV, no robot): the demonstration and each
+    agent's seed-0 path drawn step by step in 3-D, with the via-points; (F, H, W, 3) uint8."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = np.load(run / "trajectories.npz")
+    via = json.loads((run / "summary.json").read_text())["via_points"]
+    paths = {"demonstration": data["demo"], "HRL": data["hrl"][0], "flat DDPG": data["flat"][0]}
+    colours = {"demonstration": "k", "HRL": "tab:blue", "flat DDPG": "tab:red"}
+    steps = len(data["demo"]) if max_steps is None else min(max_steps, len(data["demo"]))
+    points = np.concatenate(list(paths.values()))
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre, half = (lo + hi) / 2, (hi - lo).max() / 2 + 0.01
+    fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
+    ax = fig.add_subplot(projection="3d")
+    out = []
+    for t in range(1, steps + 1):
+        ax.cla()
+        for name, path in paths.items():
+            ax.plot(*path[:t].T, color=colours[name], lw=2 if name == "HRL" else 1.2, label=name)
+            ax.scatter(*path[t - 1], color=colours[name], s=15)
+        ax.scatter(*np.asarray(via).T, color="tab:green", s=50, label="via-points")
+        for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+            setter(c - half, c + half)
+        ax.set_title(f"via-point task, step {t - 1}")
+        ax.legend(loc="upper left", fontsize=7)
+        fig.canvas.draw()
+        out.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+    plt.close(fig)
+    return np.stack(out)
+
+
 def demo_episode(demo: str, object_pos: list[float] | None) -> tuple[np.ndarray, np.ndarray]:
     """(T + 1, 7) reference of a demo NPZ (case1, case2 or a path) and the object start."""
     from hdmpjax.demo import ur3_demos
@@ -84,6 +122,14 @@ def main(argv: list[str] | None = None) -> None:
         parser.error("give either a run directory or --demo")
     from hdmpjax import render  # first: it picks the GL backend before mujoco is imported
 
+    if args.run is not None and (args.run / "run.json").exists():
+        if json.loads((args.run / "run.json").read_text())["experiment"] == "viapoint":
+            out = args.out or args.run / "render.mp4"
+            video = viapoint_frames(args.run, args.width, args.height, args.max_steps)
+            render.write_mp4(video, out, fps=args.fps)
+            render.write_strip(video, out.with_name(out.stem + "_strip.png"), args.frames)
+            print(json.dumps({"mp4": str(out), "frames": len(video)}, indent=1))
+            return
     if args.run is not None:
         reference, object_pos = run_episode(args.run, args.seed_index)
         out = args.out or args.run / "render.mp4"

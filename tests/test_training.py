@@ -104,3 +104,24 @@ def test_override_type_is_checked_and_coerced():
     with pytest.raises(ConfigError, match="key=value"):
         apply_overrides(ViaPointConfig(), ["seeds"])
     assert "task.via_steps" in valid_keys(ViaPointConfig())
+
+
+def test_progress_is_a_bar_on_a_terminal_and_plain_lines_in_a_log():
+    import io
+
+    from hdmpjax.training.logging import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty, log = Terminal(), io.StringIO()
+    for stream in (tty, log):
+        progress = Progress(10, "hrl", stream)
+        progress.update(5, {"success": 0.5})
+        progress.update(10, {"success": 1.0})
+    assert tty.getvalue().startswith("\r\033[K[hrl] |" + "#" * 12 + "." * 12 + "| it 5/10 ")
+    assert tty.getvalue().count("\n") == 1 and "success=1" in tty.getvalue()
+    lines = log.getvalue().splitlines()
+    assert len(lines) == 2 and lines[0].startswith("[hrl] it 5/10 ") and "eta" in lines[0]
+    assert "\r" not in log.getvalue() and "success=0.5" in lines[0]

@@ -93,17 +93,30 @@ class CSVLog:
 
 
 class Progress:
-    """One line per chunk: iteration, elapsed, ETA and the key metrics (plain text, CI-safe)."""
+    """Iteration, elapsed time, ETA and the key metrics after every chunk: a bar redrawn in place
+    on a terminal, one plain line per chunk otherwise (CI logs, files)."""
 
-    def __init__(self, total: int, label: str):
+    def __init__(self, total: int, label: str, stream=None, width: int = 24):
         self.total, self.label, self.start = total, label, time.time()
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+        self.width = width
 
-    def update(self, done: int, metrics: dict[str, float]) -> None:
+    def line(self, done: int, metrics: dict[str, float]) -> str:
         elapsed = time.time() - self.start
         eta = elapsed / max(done, 1) * (self.total - done)
         shown = " ".join(f"{k}={v:.4g}" for k, v in metrics.items())
-        print(
-            f"[{self.label}] it {done}/{self.total} {elapsed:.0f}s eta {eta:.0f}s {shown}",
-            file=sys.stderr,
-            flush=True,
-        )
+        text = f"it {done}/{self.total} {elapsed:.0f}s eta {eta:.0f}s {shown}"
+        if not self.tty:
+            return f"[{self.label}] {text}"
+        filled = round(self.width * min(done / max(self.total, 1), 1.0))
+        return f"[{self.label}] |{'#' * filled}{'.' * (self.width - filled)}| {text}"
+
+    def update(self, done: int, metrics: dict[str, float]) -> None:
+        text = self.line(done, metrics)
+        if self.tty:
+            end = "\n" if done >= self.total else ""
+            self.stream.write(f"\r\033[K{text}{end}")
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()

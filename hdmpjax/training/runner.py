@@ -87,10 +87,11 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
     states, pre_losses, pre_positions = init(keys)
     directory = out / "checkpoints" / name
     done = 0
-    if resume and checkpoint.latest_step(directory) is not None:
-        done = checkpoint.latest_step(directory)
-        states = checkpoint.restore(directory, states, done)
-        log.drop_after(name, done)
+    if resume:
+        if checkpoint.latest_step(directory) is not None:
+            done = checkpoint.latest_step(directory)
+            states = checkpoint.restore(directory, states, done)
+        log.drop_after(name, done)  # rows of a chunk logged but not checkpointed are redone
     best = Best(out / "checkpoints", name)
     progress = Progress(cfg.train.iterations, name)
     started = time.time()
