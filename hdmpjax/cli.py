@@ -1,8 +1,10 @@
-"""``hdmpjax`` command line: ``train EXP``, ``eval RUN``, ``render RUN``, ``fit DEMO``, ``plot``.
+"""``hdmpjax`` command line: ``train EXP``, ``eval RUN``, ``render RUN``, ``export RUN``,
+``fit DEMO``, ``plot RUN``, ``bench``.
 
 ``train``, ``eval``, ``render``, ``plot`` and ``bench`` run the scripts under ``experiments/`` of
 a source checkout; ``fit`` works on any demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``)
-or a UR RTDE recording (``hdmpjax.demo.rtde``, recognised by its ``actual_TCP_pose_0`` column).
+or a UR RTDE recording (``hdmpjax.demo.rtde``, recognised by its ``actual_TCP_pose_0`` column);
+``export`` writes a pick-and-place run's learned reference in those RTDE columns at 125 Hz.
 """
 
 from __future__ import annotations
@@ -64,6 +66,34 @@ def fit(args: argparse.Namespace) -> None:
     print(json.dumps(report, indent=1))
 
 
+def export(args: argparse.Namespace) -> None:
+    """Writes a pick-and-place run's learned TCP reference as an RTDE-column CSV at 125 Hz."""
+    import numpy as np
+
+    from hdmpjax.demo import from_arrays
+    from hdmpjax.demo.rtde import save_rtde_csv
+    from hdmpjax.tasks.ur3_plant import vector_to_quat
+
+    path = args.run / "trajectories.npz"
+    if not path.exists():
+        sys.exit(f"error: {args.run} has no trajectories.npz: not a finished run directory")
+    data = np.load(path)
+    if "learned_reference" not in data:
+        sys.exit(f"error: {path} has no 'learned_reference' (not a pick-and-place run, or older)")
+    refs = data["learned_reference"]
+    if not 0 <= args.seed_index < len(refs):
+        sys.exit(f"error: --seed-index {args.seed_index} out of range: {len(refs)} seeds")
+    ref = np.asarray(refs[args.seed_index], np.float64)
+    if not np.all(np.isfinite(ref)):
+        sys.exit(f"error: the reference of seed {args.seed_index} is not finite; not exported")
+    quat = np.asarray(vector_to_quat(ref[:, 3:6]), np.float64)
+    time = np.arange(len(ref)) / 125.0
+    demo = from_arrays(time, ref[:, :3], quat, np.clip(ref[:, 6], 0.0, 1.0))
+    out = args.out or args.run / f"learned_seed{args.seed_index}_rtde.csv"
+    save_rtde_csv(demo, out, args.gripper_column)
+    print(json.dumps({"csv": str(out), "samples": len(ref), "rate_hz": 125.0}, indent=1))
+
+
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] in SCRIPTS:  # before argparse, which would take a leading --option
@@ -87,8 +117,16 @@ def main(argv: list[str] | None = None) -> None:
     fit_p.add_argument("--basis", type=int, default=50, help="number of RBF basis functions")
     fit_p.add_argument("--gripper-column", default=None, help="gripper column of an RTDE CSV")
     fit_p.add_argument("--formulation", default="paper", choices=("paper", "unscaled", "pastor"))
+    export_p = sub.add_parser("export", help="a run's learned trajectory as an RTDE-column CSV")
+    export_p.add_argument("run", type=Path)
+    export_p.add_argument("--seed-index", type=int, default=0)
+    export_p.add_argument("--gripper-column", default="gripper")
+    export_p.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)  # the script subcommands are listed for --help only
-    fit(args)
+    if args.command == "export":
+        export(args)
+    else:
+        fit(args)
 
 
 if __name__ == "__main__":

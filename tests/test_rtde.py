@@ -79,3 +79,23 @@ def test_named_gripper_column_must_exist(tmp_path):
     save_rtde_csv(pick_and_place(0), path)
     with pytest.raises(DemoError, match="'vacuum'"):
         load_rtde_csv(path, gripper_column="vacuum")
+
+
+def test_export_writes_a_runs_learned_reference_in_rtde_columns_at_125_hz(tmp_path):
+    from hdmpjax import cli
+    from hdmpjax.demo import ur3_demos
+    from hdmpjax.demo.rtde import load_rtde_csv
+    from hdmpjax.tasks.ur3_plant import pose_reference
+
+    demo = ur3_demos.pick_and_place()
+    ref = np.asarray(pose_reference(demo.position, demo.orientation, demo.gripper))
+    np.savez(tmp_path / "trajectories.npz", learned_reference=np.stack([ref, ref])[:, :300])
+    cli.main(["export", str(tmp_path), "--seed-index", "1", "--out", str(tmp_path / "out.csv")])
+    back = load_rtde_csv(tmp_path / "out.csv", "gripper", rate_hz=None)
+    assert back.num_samples == 300 and np.allclose(np.diff(back.time), 1 / 125)
+    np.testing.assert_allclose(back.position, demo.position[:300], atol=1e-6)
+    dots = np.abs(np.sum(back.orientation * demo.orientation[:300], axis=1))
+    assert np.all(dots > 1 - 1e-6)
+    np.testing.assert_allclose(back.gripper, demo.gripper[:300], atol=1e-6)
+    with pytest.raises(SystemExit, match="out of range"):
+        cli.main(["export", str(tmp_path), "--seed-index", "2"])
