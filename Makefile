@@ -5,7 +5,7 @@ SET ?=
 .PHONY: install lint fmt test test-all bench train
 
 install:
-	$(PY) -m pip install -e ".[dev]"
+	$(PY) -m pip install -e ".[dev,render]"
 
 lint:
 	ruff check . && ruff format --check .
