@@ -20,7 +20,7 @@ pack() {  # pack NAME: the run directory runs/NAME without checkpoints, and its 
 for part in "$@"; do
   case $part in
     physics) timeout ${PHYS_LIMIT:-200} python3 experiments/bench_physics.py --out "$OUT/bench_physics_gpu.json" \
-      --batches ${PHYS_BATCHES:-1024 4096 16384} --nstep 100 --nctrl 25 --repeats 3 --c-batch 1024 --threads 16 \
+      --batches ${PHYS_BATCHES:-1024 4096 16384} --nstep 100 --nctrl 25 --repeats 3 --c-batch 1024 --threads 16 ${PHYS_ARGS:-} \
       > "$OUT/physics.log" 2>&1 ;;
     dmp) timeout 120 python3 experiments/benchmark.py --out "$OUT/bench_dmp_gpu.json" \
       --batches 1 64 1024 16384 > "$OUT/dmp.log" 2>&1 ;;
