@@ -85,6 +85,37 @@ def test_checkpoint_round_trip(tmp_path):
     assert int(back["b"]["c"]) == 7
 
 
+def _truncate_arrays(step_dir):
+    """Cuts every data file of a checkpoint step in half (a disk that filled up mid-write)."""
+    files = [p for p in step_dir.rglob("*") if p.is_file() and p.stat().st_size > 64]
+    assert files
+    for p in files:
+        p.write_bytes(p.read_bytes()[: p.stat().st_size // 2])
+
+
+def test_truncated_newest_checkpoint_falls_back_to_the_previous_one(tmp_path, capsys):
+    tree = {"a": np.arange(6.0).reshape(2, 3), "b": np.array(7, np.int32)}
+    checkpoint.save(tmp_path / "ck", 2, tree)
+    checkpoint.save(tmp_path / "ck", 4, {"a": tree["a"] + 1, "b": np.array(8, np.int32)})
+    _truncate_arrays(tmp_path / "ck" / "4")
+    step, back = checkpoint.restored_step(tmp_path / "ck", tree)
+    assert step == 2 and int(back["b"]) == 7
+    assert "checkpoint" in capsys.readouterr().err and "4" in str(tmp_path / "ck" / "4")
+    assert (tmp_path / "ck" / "4.unreadable").exists()  # out of the way of the next save
+    checkpoint.save(tmp_path / "ck", 4, tree)  # the resumed run can write step 4 again
+    assert checkpoint.latest_step(tmp_path / "ck") == 4
+
+
+def test_checkpoint_of_another_structure_or_all_truncated_is_named(tmp_path):
+    tree = {"a": np.arange(6.0).reshape(2, 3)}
+    checkpoint.save(tmp_path / "ck", 1, tree)
+    with pytest.raises(checkpoint.CheckpointError, match="no readable checkpoint in .*step 1"):
+        checkpoint.restore(tmp_path / "ck", {"a": np.zeros((4, 4)), "z": np.zeros(2)})
+    _truncate_arrays(tmp_path / "ck" / "1")
+    with pytest.raises(checkpoint.CheckpointError, match="no readable checkpoint"):
+        checkpoint.restore(tmp_path / "ck", tree)
+
+
 def test_missing_checkpoint_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         checkpoint.restore(tmp_path / "nothing", {"a": np.zeros(2)})

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -32,14 +33,49 @@ def latest_step(directory: str | Path) -> int | None:
         return manager.latest_step()
 
 
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be read (missing, truncated, or of another structure)."""
+
+
 def restore(directory: str | Path, like: Any, step: int | None = None) -> Any:
-    """Reads step ``step`` (default: the latest) into the structure of ``like``."""
+    """Reads step ``step`` (default: the newest readable one) into the structure of ``like``.
+
+    Without ``step``, a newest step that cannot be read (a truncated file, a disk that filled
+    up) is reported on stderr and the next older one is tried, so one bad write loses one
+    chunk, not the run. ``CheckpointError`` names the directory and each step's error when none
+    can be read.
+    """
     directory = Path(directory).absolute()
     if not directory.exists():
         raise FileNotFoundError(f"no checkpoint directory at {directory}")
     with ocp.CheckpointManager(directory) as manager:
-        step = manager.latest_step() if step is None else step
-        if step is None:
+        steps = sorted(manager.all_steps(), reverse=True) if step is None else [step]
+        if not steps:
             raise FileNotFoundError(f"no checkpoint in {directory}")
         abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, like)
-        return manager.restore(step, args=ocp.args.StandardRestore(abstract))
+        errors = []
+        for candidate in steps:
+            try:
+                state = manager.restore(candidate, args=ocp.args.StandardRestore(abstract))
+            except Exception as err:  # orbax / tensorstore raise many types for a bad file
+                first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+                errors.append(f"step {candidate}: {type(err).__name__}: {first}")
+                print(f"warning: checkpoint {directory / str(candidate)} unreadable ({first})",
+                      file=sys.stderr)  # fmt: skip
+                continue
+            return state
+    raise CheckpointError(f"no readable checkpoint in {directory}: " + "; ".join(errors))
+
+
+def restored_step(directory: str | Path, like: Any) -> tuple[int, Any]:
+    """(step, state) of the newest readable checkpoint, for resuming: newer unreadable steps are
+    renamed ``<step>.unreadable`` (kept for inspection, out of the way of the next save)."""
+    directory = Path(directory).absolute()
+    with ocp.CheckpointManager(directory) as manager:
+        steps = sorted(manager.all_steps(), reverse=True)
+    for step in steps:
+        try:
+            return step, restore(directory, like, step)
+        except CheckpointError:
+            (directory / str(step)).rename(directory / f"{step}.unreadable")
+    raise CheckpointError(f"no readable checkpoint in {directory} (steps {steps})")

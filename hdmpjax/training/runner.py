@@ -89,8 +89,7 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
     done = 0
     if resume:
         if checkpoint.latest_step(directory) is not None:
-            done = checkpoint.latest_step(directory)
-            states = checkpoint.restore(directory, states, done)
+            done, states = checkpoint.restored_step(directory, states)
         log.drop_after(name, done)  # rows of a chunk logged but not checkpointed are redone
     best = Best(out / "checkpoints", name)
     progress = Progress(cfg.train.iterations, name)
