@@ -1,9 +1,17 @@
-"""Strict JAX settings for every test (diffrax style): rank promotion raises, CPU only."""
+"""Strict JAX settings for every test (diffrax style): rank promotion raises, CPU only.
+
+XLA's persistent compilation cache is on for the test session (a fresh folder per session, so
+no result carries over between runs): the MJX episodes of the pick-and-place pipeline compile
+once for training and are reused by ``hdmpjax eval`` of the same run, which halves that test.
+"""
 
 import os
+import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 
 import jax  # noqa: E402
 
 jax.config.update("jax_numpy_rank_promotion", "raise")
+jax.config.update("jax_compilation_cache_dir", tempfile.mkdtemp(prefix="hdmpjax-xla-cache-"))
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
