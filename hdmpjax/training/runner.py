@@ -56,7 +56,8 @@ def prepare_run_dir(cfg, out: Path, resume: bool) -> None:
 
 
 class Best:
-    """The best checkpoint so far by the greedy return (mean over seeds at a chunk's end), in
+    """The best checkpoint so far by the greedy return (mean over seeds, measured in a chunk's
+    last iteration, i.e. of the policy one update before the one saved), in
     ``checkpoints/<name>_best`` with its step and return in ``checkpoints/<name>_best.json``
     (read back on resume, so resuming keeps the same best)."""
 

@@ -5,7 +5,9 @@ iteration runs ``num_envs`` episodes in parallel (``vmap`` of ``HierarchicalAgen
 writes their transitions into the device replay buffers, then takes ``sub_updates`` and
 ``meta_updates`` DDPG steps (Algorithm 1 updates once per environment step; batching the same
 number of updates after a batch of episodes is the usual vectorised form). A deterministic
-evaluation episode closes each iteration. ``vmap`` over seeds happens outside.
+(greedy) episode runs as one more lane of each iteration's batch, so the greedy metrics of
+iteration i are those of the policy that iteration i starts from (the last update's result is
+measured by the evaluation after training). ``vmap`` over seeds happens outside.
 
 Faults: every episode starts from the plant's reset, so a state that turns non-finite (a
 physics blow-up) ends with its episode; that episode's transitions are not written to either
@@ -24,7 +26,7 @@ from flax import struct
 from jax import Array
 
 from hdmpjax.rl import replay
-from hdmpjax.rl.hierarchical import AgentState, HierarchicalAgent
+from hdmpjax.rl.hierarchical import AgentState, Episode, HierarchicalAgent
 from hdmpjax.rl.networks import init_critic
 
 
@@ -76,7 +78,8 @@ class Trainer(NamedTuple):
 
 
 def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg: TrainConfig):
-    """Pure ``init(key, sub_actor, meta_actor) -> TrainState``, ``chunk(ts) -> (ts, metrics)``.
+    """Pure ``init(key, sub_actor, meta_actor) -> (TrainState, pre-trained greedy Episode)`` and
+    ``chunk(ts) -> (ts, metrics)``.
 
     ``reward_fn(t, x, xd, info) -> {term: value}`` (see ``HierarchicalAgent``);
     ``metrics_fn(episode) -> {name: scalar}`` is logged for the greedy episode and, as
@@ -84,9 +87,14 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
     ``r_<term>``.
     """
 
-    def rollouts(state: AgentState, key: Array, explore: Array | float):
-        keys = jax.random.split(key, cfg.num_envs)
-        return jax.vmap(lambda k: agent.episode(state, reward_fn, x0, k, explore))(keys)
+    def rollouts(state: AgentState, key: Array, explore: Array | float, key_greedy: Array):
+        """``num_envs`` exploring episodes and one greedy one (noise scale 0), all in one vmapped
+        scan: the greedy episode adds a lane to the batch, not a second sequential pass."""
+        keys = jnp.concatenate([jax.random.split(key, cfg.num_envs), key_greedy[None]])
+        scales = jnp.concatenate([jnp.full((cfg.num_envs,), explore, jnp.float32), jnp.zeros(1)])
+        both = jax.vmap(lambda k, e: agent.episode(state, reward_fn, x0, k, e))(keys, scales)
+        batch = jax.tree_util.tree_map(lambda x: x[:-1], both)
+        return batch, jax.tree_util.tree_map(lambda x: x[-1], both)
 
     def flat(tree):
         return jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), tree)
@@ -102,13 +110,15 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         steps = jax.tree_util.tree_leaves(transitions)[0].shape[1]
         return jnp.repeat(finite, steps)
 
-    def init(key: Array, sub_actor: dict, meta_actor: dict) -> TrainState:
-        key, key_sub, key_meta, key_roll = jax.random.split(key, 4)
+    def init(key: Array, sub_actor: dict, meta_actor: dict) -> tuple[TrainState, Episode]:
+        """The training state (critics standardised by a probe batch of exploring episodes,
+        empty buffers) and the pre-trained actors' greedy episode, run in the same batch."""
+        key, key_sub, key_meta, key_roll, key_greedy = jax.random.split(key, 5)
         empty = {"params": {}}
         probe = AgentState(
             sub=agent.sub.init(sub_actor, empty), meta=agent.meta.init(meta_actor, empty)
         )
-        episodes = rollouts(probe, key_roll, 1.0)
+        episodes, pretrained = rollouts(probe, key_roll, 1.0, key_greedy)
         sub_tr, meta_tr = flat(episodes.sub), flat(episodes.meta)
         sub_critic = init_critics(key_sub, agent.sub, sub_tr)
         meta_critic = init_critics(key_meta, agent.meta, meta_tr)
@@ -116,13 +126,14 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
             sub=agent.sub.init(sub_actor, sub_critic), meta=agent.meta.init(meta_actor, meta_critic)
         )
         one = lambda tree: jax.tree_util.tree_map(lambda x: x[0], tree)  # noqa: E731
-        return TrainState(
+        ts = TrainState(
             agent=state,
             sub_buffer=replay.init(one(sub_tr), cfg.sub_buffer),
             meta_buffer=replay.init(one(meta_tr), cfg.meta_buffer),
             key=key,
             iteration=jnp.zeros((), jnp.int32),
         )
+        return ts, pretrained
 
     def init_critics(key, learner, transitions):
         keys = jax.random.split(key, learner.config.num_critics)
@@ -140,7 +151,8 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
     def iteration(ts: TrainState, _) -> tuple[TrainState, dict]:
         key, key_roll, key_sub, key_meta, key_eval = jax.random.split(ts.key, 5)
         progress = jnp.minimum(ts.iteration / max(cfg.iterations - 1, 1), 1.0)
-        episodes = rollouts(ts.agent, key_roll, 1.0 - (1.0 - cfg.final_noise) * progress)
+        explore = 1.0 - (1.0 - cfg.final_noise) * progress
+        episodes, greedy = rollouts(ts.agent, key_roll, explore, key_eval)
         finite = finite_episodes(episodes)
         sub_buffer = replay.add(ts.sub_buffer, flat(episodes.sub), per_step(finite, episodes.sub))
         meta_buffer = replay.add(
@@ -156,7 +168,6 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
                 agent.meta, meta, meta_buffer, key_meta, cfg.meta_updates, move
             )
         state = AgentState(sub=sub, meta=meta)
-        greedy = agent.episode(state, reward_fn, x0, key_eval, 0.0)
         explored = jax.vmap(metrics_fn)(episodes)
         explored = jax.tree_util.tree_map(lambda v: jnp.where(finite, v, jnp.nan), explored)
         metrics = {

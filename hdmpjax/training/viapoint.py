@@ -138,8 +138,7 @@ def make_run(
             targets.meta_targets,
             cfg.pretrain_iters,
         )
-        state = trainer.init(key_init, sub_actor, meta_actor)
-        pre = agent.episode(state.agent, reward_fn, x0, key_init, 0.0)
+        state, pre = trainer.init(key_init, sub_actor, meta_actor)
         report = {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}
         report |= {f"pretrained_{k}": v for k, v in metrics_fn(pre).items()}
         return state, report, pre.positions
