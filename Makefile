@@ -1,6 +1,7 @@
 PY ?= python
 EXP ?= pickplace
 SET ?=
+TEST_WORKERS ?= 2
 
 .PHONY: install lint fmt test test-all bench train
 
@@ -14,7 +15,7 @@ fmt:
 	ruff format . && ruff check --fix .
 
 test:
-	JAX_PLATFORMS=cpu $(PY) -m pytest -q -m "not slow and not gpu" tests
+	JAX_PLATFORMS=cpu $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow and not gpu" tests
 
 test-all:
 	$(PY) -m pytest -q tests
