@@ -5,7 +5,8 @@ both controllers). *Fused*: one compiled call runs a training iteration: ``num_e
 (DMP + MJX in one ``lax.scan``), replay writes, ``sub_updates`` + ``meta_updates`` DDPG steps
 and the greedy evaluation episode. *Loop*: the same agent stepping the same environment from
 Python, as a user might write it: one jitted (vmapped) control step per call, one jitted
-replay write and one jitted DDPG update per call. Compile time is reported apart.
+replay write and one jitted DDPG update per call, with the same greedy lane in the batch.
+Compile time is reported apart.
 ``python experiments/benchmark.py --train-batches 4 16`` runs it (with the DMP rows).
 """
 
@@ -57,8 +58,12 @@ def bench_loop(num_envs: int, repeats: int) -> dict:
     x0 = jax.numpy.asarray(demo[0], jax.numpy.float32)
     start = jax.jit(jax.vmap(agent.start, in_axes=(None, 0)))
     step = jax.jit(
-        jax.vmap(lambda st, c, row: agent.step(st, reward_fn, 1.0, c, row), in_axes=(None, 0, None))
+        jax.vmap(
+            lambda st, c, row, e: agent.step(st, reward_fn, e, c, row), in_axes=(None, 0, None, 0)
+        )
     )
+    # the same work as the fused iteration: num_envs exploring lanes and one greedy lane
+    scales = jax.numpy.concatenate([jax.numpy.ones(num_envs), jax.numpy.zeros(1)])
     finish = jax.jit(jax.vmap(agent.finish, in_axes=(None, 0, 1)))
     add = jax.jit(replay.add)
     flat = jax.jit(lambda tree: jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), tree))
@@ -75,13 +80,14 @@ def bench_loop(num_envs: int, repeats: int) -> dict:
 
     def iteration(ts, key):
         agent_state = ts.agent
-        carry = start(x0, jax.random.split(key, num_envs))
+        carry = start(x0, jax.random.split(key, num_envs + 1))
         outs = []
         for i in range(cfg.task.num_steps):
-            carry, out = step(agent_state, carry, tuple(r[i] for r in rows))
+            carry, out = step(agent_state, carry, tuple(r[i] for r in rows), scales)
             outs.append(out)
         outs = jax.tree_util.tree_map(lambda *xs: jax.numpy.stack(xs), *outs)
-        episodes = finish(x0, carry, outs)
+        both = finish(x0, carry, outs)
+        episodes = jax.tree_util.tree_map(lambda x: x[:num_envs], both)  # the greedy lane: metrics
         sub_buf = add(ts.sub_buffer, flat(episodes.sub))
         meta_buf = add(ts.meta_buffer, flat(episodes.meta))
         sub, meta = agent_state.sub, agent_state.meta
