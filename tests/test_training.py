@@ -127,6 +127,13 @@ def test_unknown_override_key_lists_valid_keys():
     assert "train.iterations" in str(err.value)
 
 
+def test_override_values_out_of_range_are_named_before_anything_compiles():
+    with pytest.raises(ConfigError, match=r"train.num_envs must be >= 1, got 0"):
+        apply_overrides(ViaPointConfig(), ["train.num_envs=0"])
+    with pytest.raises(ConfigError, match=r"train.final_noise must be in \[0, 1\], got 2.0"):
+        apply_overrides(ViaPointConfig(), ["train.final_noise=2.0"])
+
+
 def test_override_type_is_checked_and_coerced():
     cfg = apply_overrides(ViaPointConfig(), ["sub.actor_lr=1", "hierarchy.hierarchical=False"])
     assert cfg.sub.actor_lr == 1.0 and cfg.hierarchy.hierarchical is False

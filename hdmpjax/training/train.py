@@ -25,6 +25,7 @@ import jax.numpy as jnp
 from flax import struct
 from jax import Array
 
+from hdmpjax.overrides import ConfigError
 from hdmpjax.rl import replay
 from hdmpjax.rl.hierarchical import AgentState, Episode, HierarchicalAgent
 from hdmpjax.rl.networks import init_critic
@@ -57,6 +58,17 @@ class TrainConfig:
     (0: no limit); the summary says how many iterations ran."""
     final_noise: float = 0.25
     """Exploration noise at the last iteration, as a fraction of the first (linear decay)."""
+
+    def __post_init__(self):
+        positive = ("num_envs", "iterations", "iterations_per_chunk", "sub_buffer", "meta_buffer")
+        for name in (*positive, "keep_checkpoints"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"train.{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("sub_updates", "meta_updates", "actor_delay", "time_limit_s"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"train.{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.final_noise <= 1.0:
+            raise ConfigError(f"train.final_noise must be in [0, 1], got {self.final_noise}")
 
     @property
     def num_chunks(self) -> int:
