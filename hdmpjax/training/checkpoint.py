@@ -37,6 +37,36 @@ class CheckpointError(ValueError):
     """A checkpoint that cannot be read (missing, truncated, or of another structure)."""
 
 
+def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int, Any, list[int]]:
+    """(step, state, unreadable newer steps) of the first of ``steps`` that restores."""
+    abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, like)
+    errors, unreadable = [], []
+    with ocp.CheckpointManager(directory) as manager:
+        for step in steps:
+            try:
+                state = manager.restore(step, args=ocp.args.StandardRestore(abstract))
+            except Exception as err:  # orbax / tensorstore raise many types for a bad file
+                first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+                errors.append(f"step {step}: {type(err).__name__}: {first}")
+                unreadable.append(step)
+                print(f"warning: checkpoint {directory / str(step)} unreadable ({first})",
+                      file=sys.stderr)  # fmt: skip
+                continue
+            return step, state, unreadable
+    raise CheckpointError(f"no readable checkpoint in {directory}: " + "; ".join(errors))
+
+
+def _steps(directory: str | Path) -> tuple[Path, list[int]]:
+    directory = Path(directory).absolute()
+    if not directory.exists():
+        raise FileNotFoundError(f"no checkpoint directory at {directory}")
+    with ocp.CheckpointManager(directory) as manager:
+        steps = sorted(manager.all_steps(), reverse=True)
+    if not steps:
+        raise FileNotFoundError(f"no checkpoint in {directory}")
+    return directory, steps
+
+
 def restore(directory: str | Path, like: Any, step: int | None = None) -> Any:
     """Reads step ``step`` (default: the newest readable one) into the structure of ``like``.
 
@@ -45,37 +75,15 @@ def restore(directory: str | Path, like: Any, step: int | None = None) -> Any:
     chunk, not the run. ``CheckpointError`` names the directory and each step's error when none
     can be read.
     """
-    directory = Path(directory).absolute()
-    if not directory.exists():
-        raise FileNotFoundError(f"no checkpoint directory at {directory}")
-    with ocp.CheckpointManager(directory) as manager:
-        steps = sorted(manager.all_steps(), reverse=True) if step is None else [step]
-        if not steps:
-            raise FileNotFoundError(f"no checkpoint in {directory}")
-        abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, like)
-        errors = []
-        for candidate in steps:
-            try:
-                state = manager.restore(candidate, args=ocp.args.StandardRestore(abstract))
-            except Exception as err:  # orbax / tensorstore raise many types for a bad file
-                first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
-                errors.append(f"step {candidate}: {type(err).__name__}: {first}")
-                print(f"warning: checkpoint {directory / str(candidate)} unreadable ({first})",
-                      file=sys.stderr)  # fmt: skip
-                continue
-            return state
-    raise CheckpointError(f"no readable checkpoint in {directory}: " + "; ".join(errors))
+    directory, steps = _steps(directory)
+    return _newest_readable(directory, like, steps if step is None else [step])[1]
 
 
 def restored_step(directory: str | Path, like: Any) -> tuple[int, Any]:
     """(step, state) of the newest readable checkpoint, for resuming: newer unreadable steps are
     renamed ``<step>.unreadable`` (kept for inspection, out of the way of the next save)."""
-    directory = Path(directory).absolute()
-    with ocp.CheckpointManager(directory) as manager:
-        steps = sorted(manager.all_steps(), reverse=True)
-    for step in steps:
-        try:
-            return step, restore(directory, like, step)
-        except CheckpointError:
-            (directory / str(step)).rename(directory / f"{step}.unreadable")
-    raise CheckpointError(f"no readable checkpoint in {directory} (steps {steps})")
+    directory, steps = _steps(directory)
+    step, state, unreadable = _newest_readable(directory, like, steps)
+    for bad in unreadable:
+        (directory / str(bad)).rename(directory / f"{bad}.unreadable")
+    return step, state
