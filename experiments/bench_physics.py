@@ -32,6 +32,7 @@ from mujoco import rollout as mj_rollout
 
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs import UR3PickPlace
+from hdmpjax.envs.ur3_pickplace import PickPlaceConfig
 
 
 def bench_physics(env: UR3PickPlace, batch: int, nstep: int, repeats: int) -> dict:
@@ -130,11 +131,12 @@ def main() -> None:
     p.add_argument("--c-batch", type=int, default=256)
     p.add_argument("--skip-env", action="store_true")
     p.add_argument("--check", action="store_true", help="full case-1 playback on this device first")
+    p.add_argument("--max-contact-points", type=int, nargs="+", default=[-1],
+                   help="MJX contact caps to time (-1: none); C MuJoCo has none")  # fmt: skip
     args = p.parse_args()
 
     env = UR3PickPlace()
     dev = jax.devices()[0]
-    d0 = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), 1)).data
     result = {
         "device_kind": dev.device_kind, "platform": dev.platform, "host": platform.node(),
         "cpu_count": os.cpu_count(), "xla_flags": os.environ.get("XLA_FLAGS", ""),
@@ -144,25 +146,28 @@ def main() -> None:
         "model": {"nv": env.mj_model.nv, "timestep": env.mj_model.opt.timestep,
                   "iterations": env.mj_model.opt.iterations,
                   "ls_iterations": env.mj_model.opt.ls_iterations,
-                  "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
-                  "nefc": int(d0._impl.efc_J.shape[-2]),
                   "n_substeps": env.n_substeps},
-        "args": vars(args), "physics": [], "env": [], "c_rollout": [],
+        "args": vars(args), "physics": [], "env": [], "c_rollout": [], "check": [],
     }  # fmt: skip
-    if args.check:
-        result["check"] = check_playback(env)
-        print("check", result["check"], flush=True)
     for threads in sorted({1, args.threads}):  # the baseline first: it must not be timed out
         result["c_rollout"].append(bench_c(env, args.c_batch, args.nstep, threads, args.repeats))
         print("c_rollout", result["c_rollout"][-1], flush=True)
-    for b in args.batches:
-        result["physics"].append(bench_physics(env, b, args.nstep, args.repeats))
-        print("physics", result["physics"][-1], flush=True)
-        if not args.skip_env:
-            result["env"].append(bench_env(env, b, args.nctrl, args.repeats))
-            print("env", result["env"][-1], flush=True)
-        with open(args.out, "w") as f:
-            json.dump(result, f, indent=1)
+    for cap in args.max_contact_points:
+        env = UR3PickPlace(PickPlaceConfig(max_contact_points=cap))
+        d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
+        sizes = {"max_contact_points": cap, "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
+                 "nefc": int(d0._impl.efc_J.shape[-2])}  # fmt: skip
+        if args.check:
+            result["check"].append({**sizes, **check_playback(env)})
+            print("check", result["check"][-1], flush=True)
+        for b in args.batches:
+            result["physics"].append({**sizes, **bench_physics(env, b, args.nstep, args.repeats)})
+            print("physics", result["physics"][-1], flush=True)
+            if not args.skip_env:
+                result["env"].append({**sizes, **bench_env(env, b, args.nctrl, args.repeats)})
+                print("env", result["env"][-1], flush=True)
+            with open(args.out, "w") as f:
+                json.dump(result, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -80,10 +80,7 @@ def test_c_mujoco_playback_open_gripper_leaves_object_on_floor(env):
 # ------------------------------------------------------------------------------- MJX
 
 
-@pytest.fixture(scope="module")
-def mjx_rollout(env):
-    """jit(vmap(reset + scan(step))) over episodes; compiled once, reused by the MJX tests."""
-
+def _jit_rollout(env):
     def episode(key, actions):
         state = env.reset(key)
 
@@ -94,6 +91,23 @@ def mjx_rollout(env):
         return jax.lax.scan(body, state, actions)
 
     return jax.jit(jax.vmap(episode))
+
+
+@pytest.fixture(scope="module")
+def mjx_rollout(env):
+    """jit(vmap(reset + scan(step))) over episodes; compiled once, reused by the MJX tests."""
+    return _jit_rollout(env)
+
+
+def test_contact_cap_sizes_the_mjx_contact_and_constraint_arrays():
+    from mujoco import mjx
+
+    full = mjx.make_data(UR3PickPlace().mjx_model)
+    capped = mjx.make_data(UR3PickPlace(PickPlaceConfig(max_contact_points=16)).mjx_model)
+    assert full._impl.contact.dist.shape[-1] == 158 and capped._impl.contact.dist.shape[-1] == 16
+    assert capped._impl.efc_J.shape[0] < full._impl.efc_J.shape[0] // 4
+    with pytest.raises(ValueError, match="max_contact_points must be -1"):
+        UR3PickPlace(PickPlaceConfig(max_contact_points=0))
 
 
 @pytest.mark.mjx
@@ -117,9 +131,12 @@ def test_mjx_env_short_vmapped_rollout(env, mjx_rollout):
 
 @pytest.mark.mjx
 @pytest.mark.slow
-def test_mjx_env_full_case1_playback(env, mjx_rollout):
+@pytest.mark.parametrize("max_contact_points", [-1, 16])
+def test_mjx_env_full_case1_playback(env, mjx_rollout, max_contact_points):
     """Full case-1 demo in MJX: grasped during transport, placed upright within 2 cm; open
-    gripper: stays."""
+    gripper: stays. Also with MJX's contact cap of 16 (docs/PHYSICS.md)."""
+    if max_contact_points != -1:
+        mjx_rollout = _jit_rollout(UR3PickPlace(PickPlaceConfig(max_contact_points=16)))
     demo = U.pick_and_place()
     acts = jnp.stack([jnp.asarray(_actions(demo)), jnp.asarray(_actions(demo, gripper=False))])
     _, (metrics, _) = mjx_rollout(jax.random.split(jax.random.PRNGKey(1), 2), acts)

@@ -64,6 +64,11 @@ class PickPlaceConfig:
     """cos(tilt) above which the object counts as upright (≈ 10°)."""
     impl: str = "jax"
     xml_path: str = str(MJCF_PATH)
+    max_contact_points: int = -1
+    """MJX only: keep the ``max_contact_points`` deepest contacts per condim group each step
+    (the MJX ``<custom><numeric name="max_contact_points">``); -1 keeps every contact slot
+    (158 here, 641 constraint rows). C MuJoCo ignores it. docs/PHYSICS.md has the measured
+    effect."""
 
 
 def default_config() -> PickPlaceConfig:
@@ -87,13 +92,28 @@ def make_action(pos: Array, quat: Array, gripper: Array) -> Float[Array, 8]:
     return jnp.concatenate([jnp.asarray(pos), jnp.asarray(quat), jnp.reshape(gripper, (1,))])
 
 
+def load_model(xml_path: str, max_contact_points: int = -1) -> mujoco.MjModel:
+    """The scene's MjModel; ``max_contact_points`` >= 1 adds MJX's contact cap as a custom
+    numeric (an existing one in the file is replaced)."""
+    if max_contact_points == -1:
+        return mujoco.MjModel.from_xml_path(xml_path)
+    if max_contact_points < 1:
+        raise ValueError(f"max_contact_points must be -1 (no cap) or >= 1: {max_contact_points}")
+    spec = mujoco.MjSpec.from_file(xml_path)
+    for numeric in list(spec.numerics):
+        if numeric.name == "max_contact_points":
+            spec.delete(numeric)
+    spec.add_numeric(name="max_contact_points", data=[float(max_contact_points)])
+    return spec.compile()
+
+
 class UR3PickPlace:
     """UR3 + parallel gripper + cylinder + shelf (mjcf/pickplace.xml) driven by end-effector
     references."""
 
     def __init__(self, config: PickPlaceConfig | None = None):
         self.config = config if config is not None else default_config()
-        m = mujoco.MjModel.from_xml_path(self.config.xml_path)
+        m = load_model(self.config.xml_path, self.config.max_contact_points)
         self.mj_model = m
         self.mjx_model = mjx.put_model(m, impl=self.config.impl)
         self.n_substeps = int(round(self.config.ctrl_dt / m.opt.timestep))

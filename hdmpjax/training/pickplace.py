@@ -44,6 +44,8 @@ class PickPlaceConfig(ViaPointConfig):
     """1: the horizontal/vertical demo; 2: the same with the object moved (paper V-C)."""
     object_noise: float = 0.005
     """Half-width [m] of the uniform xy noise of the object's start, in training and evaluation."""
+    max_contact_points: int = -1
+    """MJX contact cap of the env (hdmpjax.envs.PickPlaceConfig.max_contact_points; -1: none)."""
     eval_episodes: int = 32
     """Greedy evaluation episodes per seed after training (new PRNG keys)."""
     pretrain_iters: int = 100_000
@@ -75,6 +77,18 @@ def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
     return np.asarray(pose_reference(demo.position, demo.orientation, demo.gripper), np.float64)
 
 
+def make_env(cfg: PickPlaceConfig) -> UR3PickPlace:
+    """The case's UR3 scene: its object start and noise, and the contact cap."""
+    obj = CASES[cfg.case][0]
+    return UR3PickPlace(
+        EnvConfig(
+            object_pos=obj,
+            object_noise=cfg.object_noise,
+            max_contact_points=cfg.max_contact_points,
+        )
+    )
+
+
 def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray):
     """The agent and its compiled ``init``, ``chunk`` and ``evaluate`` (``make_run``)."""
     per_iteration = cfg.train.num_envs * cfg.task.num_steps
@@ -83,8 +97,7 @@ def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray):
             f"train.sub_buffer={cfg.train.sub_buffer} cannot take one iteration's "
             f"{per_iteration} transitions (train.num_envs x task.num_steps); raise it"
         )
-    obj = CASES[cfg.case][0]
-    env = UR3PickPlace(EnvConfig(object_pos=obj, object_noise=cfg.object_noise))
+    env = make_env(cfg)
     points = cfg.task.points(demo)
 
     def reward_fn(t, x, xd, info):
@@ -136,7 +149,7 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
     n = cfg.eval_episodes
     keys = jax.random.split(jax.random.PRNGKey(seed), cfg.seeds * n).reshape(cfg.seeds, n, -1)
     episodes = evaluate(states, keys)
-    env = UR3PickPlace(EnvConfig(object_pos=CASES[cfg.case][0], object_noise=cfg.object_noise))
+    env = make_env(cfg)
     # HierarchicalAgent.start resets the plant with the second half of the episode key.
     plant_keys = jax.vmap(lambda k: jax.random.split(k)[1])(keys[:, 0])
     starts = jax.vmap(env.reset)(plant_keys).data.qpos[:, env.object_qadr : env.object_qadr + 3]
