@@ -154,11 +154,15 @@ class UR3PickPlace:
         return ctrl.at[self.gripper_act].set(jnp.clip(gripper, 0.0, 1.0) * GRIPPER_STROKE)
 
     # ------------------------------------------------------------------ API
-    def reset(self, key: Array) -> EnvState:
-        """Home configuration, object at config.object_pos (+ uniform xy noise), zero velocities."""
+    def object_start(self, key: Array) -> Float[Array, 3]:
+        """The object centre that ``reset(key)`` places: config.object_pos + uniform xy noise."""
         cfg = self.config
         noise = jax.random.uniform(key, (2,), minval=-1.0, maxval=1.0) * cfg.object_noise
-        obj = jnp.asarray(cfg.object_pos).at[:2].add(noise)
+        return jnp.asarray(cfg.object_pos).at[:2].add(noise)
+
+    def reset(self, key: Array) -> EnvState:
+        """Home configuration, object at ``object_start(key)``, zero velocities."""
+        obj = self.object_start(key)
         qpos = self.home_qpos.at[self.object_qadr : self.object_qadr + 3].set(obj)
         with _mjx_rank_rules():
             data = mjx.make_data(self.mjx_model).replace(qpos=qpos, ctrl=self.home_ctrl)

@@ -152,7 +152,7 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
     env = make_env(cfg)
     # HierarchicalAgent.start resets the plant with the second half of the episode key.
     plant_keys = jax.vmap(lambda k: jax.random.split(k)[1])(keys[:, 0])
-    starts = jax.vmap(env.reset)(plant_keys).data.qpos[:, env.object_qadr : env.object_qadr + 3]
+    starts = jax.vmap(env.object_start)(plant_keys)  # no physics: MJX forward eagerly takes minutes
     first = {
         "learned": np.asarray(jax.device_get(episodes.positions[:, 0])),
         "learned_reference": np.asarray(jax.device_get(episodes.references[:, 0])),
