@@ -9,7 +9,7 @@ import pytest
 from hdmpjax import cli
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import quat_to_vector, vector_to_quat
-from hdmpjax.training.pickplace import PickPlaceConfig, demonstration
+from hdmpjax.training.pickplace import CASES, PickPlaceConfig, demonstration
 
 
 def test_orientation_vector_round_trips_and_picks_the_w_positive_sign():
@@ -21,9 +21,13 @@ def test_orientation_vector_round_trips_and_picks_the_w_positive_sign():
     np.testing.assert_allclose(back, q * np.sign(q[:, :1]), atol=1e-5)
 
 
-def test_demo_has_seven_variables_and_grasps_and_releases_at_the_option_ends():
+@pytest.mark.parametrize("case", [1, 2])
+def test_demo_has_seven_variables_and_grasps_and_releases_at_the_option_ends(case):
     task = PickPlaceTask()
-    demo = demonstration(PickPlaceConfig())
+    demo = demonstration(PickPlaceConfig(case=case))
+    obj = np.asarray(CASES[case][0])
+    np.testing.assert_allclose(demo[task.grasp_step, :2], obj[:2], atol=1e-6)  # over the object
+    np.testing.assert_allclose(demo[task.release_step, :2], [0.34, 0.24], atol=1e-6)  # shelf
     assert demo.shape == (task.num_steps + 1, 7)
     assert demo[task.grasp_step, 6] == pytest.approx(1.0)  # closed at the grasp
     assert demo[task.release_step, 6] == pytest.approx(1.0)  # still closed at the release
