@@ -98,6 +98,33 @@ def test_actor_moves_up_the_critic_gradient():
     assert float(jnp.mean(learner.act(state, tr.actor_obs))) > before + 0.5
 
 
+def _scale_critic(state, c):
+    """The same critic with its output (last layer) multiplied by c: Q -> c Q."""
+    head = state.critic["params"]["MLP_0"]["Dense_1"]
+    scaled = {k: c * v for k, v in head.items()}
+    params = {"MLP_0": {**state.critic["params"]["MLP_0"], "Dense_1": scaled}}
+    return state.replace(critic={**state.critic, "params": params})
+
+
+@pytest.mark.parametrize("normalize_q", [True, False])
+def test_normalized_q_makes_the_actor_step_independent_of_the_return_scale(normalize_q):
+    """TD3+BC's lambda = 1 / mean|Q|: scaling Q by 1000 leaves the proximal balance alone."""
+    cfg = DDPGConfig(critic_lr=0.0, actor_lr=1e-2, prior_weight=1.0, normalize_q=normalize_q)
+    learner, state, tr = make_learner(cfg)
+    step = jax.jit(learner.update)
+    finals = []
+    for scale in (1.0, 1000.0):
+        s = _scale_critic(state, scale)
+        for k in jax.random.split(jax.random.PRNGKey(5), 30):
+            s, _ = step(s, tr, k)
+        finals.append(np.asarray(learner.act(s, tr.actor_obs)))
+    gap = np.max(np.abs(finals[0] - finals[1]))
+    if normalize_q:
+        assert gap < 1e-4
+    else:  # plain DPG: the 1000x larger critic drowns the proximal term
+        assert gap > 1e-2
+
+
 def test_bounded_actions_stay_inside():
     learner, state, tr = make_learner(DDPGConfig())
     bounded = learner._replace(low=jnp.array([-0.01]), high=jnp.array([0.01]))

@@ -56,6 +56,11 @@ class DDPGConfig:
     """Weight of a proximal term ``mean |(pi - pi_0) / out_std|^2`` that keeps the actor near its
     pre-trained policy ``pi_0`` (0: plain DPG). The critic's gradient per step is noisy; without
     the term the forcing-term actor drifted off the demonstration within a few hundred updates."""
+    normalize_q: bool = False
+    """Divide the actor's Q term by the batch's mean |Q| (no gradient through it), as TD3+BC does
+    (Fujimoto & Gu 2021, eq. 3: lambda = alpha / mean|Q|): the pull of the critic then no longer
+    grows with the return's scale, which jumps by 10^3 when an episode drops the object, and
+    ``prior_weight`` keeps one meaning across tasks."""
 
     @property
     def num_critics(self) -> int:
@@ -168,7 +173,10 @@ class DDPG(NamedTuple):
 
         def actor_loss(params):
             raw = self.actor.apply({**state.actor, "params": params}, batch.actor_obs)
-            q = jnp.mean(self.q_value(critic, batch.obs, self.bound(raw)))
+            q_batch = self.q_value(critic, batch.obs, self.bound(raw))
+            q = jnp.mean(q_batch)
+            if cfg.normalize_q:
+                q = q / jax.lax.stop_gradient(jnp.mean(jnp.abs(q_batch)) + 1e-6)
             proximal = jnp.mean(jnp.sum(((raw - prior) / out_std) ** 2, axis=-1))
             return -q + cfg.prior_weight * proximal
 
