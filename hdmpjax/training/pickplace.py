@@ -56,7 +56,10 @@ class PickPlaceConfig(ViaPointConfig):
     goal_margin: float = 0.05
     hierarchy: HierarchyConfig = HierarchyConfig(sub_noise=0.1, meta_noise=0.01)
     sub: DDPGConfig = DDPGConfig(prior_weight=1.0)
-    meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64)
+    meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64, prior_weight=1.0)
+    """The meta-actor is held near its pre-trained goals too: without the proximal term its first
+    update (a critic fit on a few episodes) moved the grasp goal 18 cm and success fell 1 -> 0
+    (CPU, docs/BENCHMARKS.md); with it success held over 6 iterations."""
     train: TrainConfig = TrainConfig(
         num_envs=512,
         iterations=30,
