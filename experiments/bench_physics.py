@@ -153,7 +153,8 @@ def main() -> None:
         result["c_rollout"].append(bench_c(env, args.c_batch, args.nstep, threads, args.repeats))
         print("c_rollout", result["c_rollout"][-1], flush=True)
     for cap in args.max_contact_points:
-        env = UR3PickPlace(PickPlaceConfig(max_contact_points=cap))
+        if cap != env.config.max_contact_points:
+            env = UR3PickPlace(PickPlaceConfig(max_contact_points=cap))
         d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
         sizes = {"max_contact_points": cap, "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
                  "nefc": int(d0._impl.efc_J.shape[-2])}  # fmt: skip

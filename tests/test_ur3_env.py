@@ -136,7 +136,8 @@ def test_mjx_env_full_case1_playback(env, mjx_rollout, max_contact_points):
     """Full case-1 demo in MJX: grasped during transport, placed upright within 2 cm; open
     gripper: stays. Also with MJX's contact cap of 16 (docs/PHYSICS.md)."""
     if max_contact_points != -1:
-        mjx_rollout = _jit_rollout(UR3PickPlace(PickPlaceConfig(max_contact_points=16)))
+        capped = UR3PickPlace(PickPlaceConfig(max_contact_points=max_contact_points))
+        mjx_rollout = _jit_rollout(capped)
     demo = U.pick_and_place()
     acts = jnp.stack([jnp.asarray(_actions(demo)), jnp.asarray(_actions(demo, gripper=False))])
     _, (metrics, _) = mjx_rollout(jax.random.split(jax.random.PRNGKey(1), 2), acts)

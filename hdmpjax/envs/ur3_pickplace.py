@@ -92,6 +92,13 @@ def make_action(pos: Array, quat: Array, gripper: Array) -> Float[Array, 8]:
     return jnp.concatenate([jnp.asarray(pos), jnp.asarray(quat), jnp.reshape(gripper, (1,))])
 
 
+def object_start(config: PickPlaceConfig, key: Array) -> Float[Array, 3]:
+    """The object centre that ``UR3PickPlace.reset(key)`` places: object_pos + uniform xy noise
+    (no model needed: the evaluation reads episode starts from it)."""
+    noise = jax.random.uniform(key, (2,), minval=-1.0, maxval=1.0) * config.object_noise
+    return jnp.asarray(config.object_pos).at[:2].add(noise)
+
+
 def load_model(xml_path: str, max_contact_points: int = -1) -> mujoco.MjModel:
     """The scene's MjModel; ``max_contact_points`` >= 1 adds MJX's contact cap as a custom
     numeric (an existing one in the file is replaced)."""
@@ -154,15 +161,9 @@ class UR3PickPlace:
         return ctrl.at[self.gripper_act].set(jnp.clip(gripper, 0.0, 1.0) * GRIPPER_STROKE)
 
     # ------------------------------------------------------------------ API
-    def object_start(self, key: Array) -> Float[Array, 3]:
-        """The object centre that ``reset(key)`` places: config.object_pos + uniform xy noise."""
-        cfg = self.config
-        noise = jax.random.uniform(key, (2,), minval=-1.0, maxval=1.0) * cfg.object_noise
-        return jnp.asarray(cfg.object_pos).at[:2].add(noise)
-
     def reset(self, key: Array) -> EnvState:
-        """Home configuration, object at ``object_start(key)``, zero velocities."""
-        obj = self.object_start(key)
+        """Home configuration, object at ``object_start(config, key)``, zero velocities."""
+        obj = object_start(self.config, key)
         qpos = self.home_qpos.at[self.object_qadr : self.object_qadr + 3].set(obj)
         with _mjx_rank_rules():
             data = mjx.make_data(self.mjx_model).replace(qpos=qpos, ctrl=self.home_ctrl)

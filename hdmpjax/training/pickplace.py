@@ -20,7 +20,7 @@ import numpy as np
 
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs.ur3_pickplace import PickPlaceConfig as EnvConfig
-from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace, object_start
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
@@ -80,15 +80,12 @@ def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
     return np.asarray(pose_reference(demo.position, demo.orientation, demo.gripper), np.float64)
 
 
-def make_env(cfg: PickPlaceConfig) -> UR3PickPlace:
-    """The case's UR3 scene: its object start and noise, and the contact cap."""
-    obj = CASES[cfg.case][0]
-    return UR3PickPlace(
-        EnvConfig(
-            object_pos=obj,
-            object_noise=cfg.object_noise,
-            max_contact_points=cfg.max_contact_points,
-        )
+def env_config(cfg: PickPlaceConfig) -> EnvConfig:
+    """The case's UR3 scene settings: its object start and noise, and the contact cap."""
+    return EnvConfig(
+        object_pos=CASES[cfg.case][0],
+        object_noise=cfg.object_noise,
+        max_contact_points=cfg.max_contact_points,
     )
 
 
@@ -100,7 +97,7 @@ def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray):
             f"train.sub_buffer={cfg.train.sub_buffer} cannot take one iteration's "
             f"{per_iteration} transitions (train.num_envs x task.num_steps); raise it"
         )
-    env = make_env(cfg)
+    env = UR3PickPlace(env_config(cfg))
     points = cfg.task.points(demo)
 
     def reward_fn(t, x, xd, info):
@@ -152,10 +149,10 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
     n = cfg.eval_episodes
     keys = jax.random.split(jax.random.PRNGKey(seed), cfg.seeds * n).reshape(cfg.seeds, n, -1)
     episodes = evaluate(states, keys)
-    env = make_env(cfg)
-    # HierarchicalAgent.start resets the plant with the second half of the episode key.
+    # HierarchicalAgent.start resets the plant with the second half of the episode key; the
+    # starts come without a model (an eager vmap(env.reset) ran MJX forward op by op: minutes)
     plant_keys = jax.vmap(lambda k: jax.random.split(k)[1])(keys[:, 0])
-    starts = jax.vmap(env.object_start)(plant_keys)  # no physics: MJX forward eagerly takes minutes
+    starts = jax.vmap(lambda k: object_start(env_config(cfg), k))(plant_keys)
     first = {
         "learned": np.asarray(jax.device_get(episodes.positions[:, 0])),
         "learned_reference": np.asarray(jax.device_get(episodes.references[:, 0])),
