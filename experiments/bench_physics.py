@@ -35,10 +35,13 @@ from hdmpjax.envs import UR3PickPlace
 from hdmpjax.envs.ur3_pickplace import PickPlaceConfig
 
 
-def bench_physics(env: UR3PickPlace, batch: int, nstep: int, repeats: int) -> dict:
-    """Held-control mjx.step throughput for one batch size."""
+def bench_physics(env: UR3PickPlace, d0: mjx.Data, batch: int, nstep: int, repeats: int) -> dict:
+    """Held-control mjx.step throughput for one batch size, every env starting at ``d0``.
+
+    ``d0`` is broadcast rather than reset per env (a vmapped reset is one more ~25 s GPU compile
+    per batch size); the C baseline also starts every env from the same state."""
     m = env.mjx_model
-    data = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch)).data
+    data = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *jnp.shape(x))), d0)
 
     def run(d):
         def body(d, _):
@@ -162,7 +165,7 @@ def main() -> None:
             result["check"].append({**sizes, **check_playback(env)})
             print("check", result["check"][-1], flush=True)
         for b in args.batches:
-            result["physics"].append({**sizes, **bench_physics(env, b, args.nstep, args.repeats)})
+            result["physics"].append({**sizes, **bench_physics(env, d0, b, args.nstep, args.repeats)})
             print("physics", result["physics"][-1], flush=True)
             if not args.skip_env:
                 result["env"].append({**sizes, **bench_env(env, b, args.nctrl, args.repeats)})
