@@ -165,7 +165,8 @@ def main() -> None:
             result["check"].append({**sizes, **check_playback(env)})
             print("check", result["check"][-1], flush=True)
         for b in args.batches:
-            result["physics"].append({**sizes, **bench_physics(env, d0, b, args.nstep, args.repeats)})
+            rate = bench_physics(env, d0, b, args.nstep, args.repeats)
+            result["physics"].append({**sizes, **rate})
             print("physics", result["physics"][-1], flush=True)
             if not args.skip_env:
                 result["env"].append({**sizes, **bench_env(env, b, args.nctrl, args.repeats)})
