@@ -25,6 +25,7 @@ from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import UR3PosePlant, pose_reference
+from hdmpjax.training import checkpoint
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
 from hdmpjax.training.train import TrainConfig
@@ -122,12 +123,14 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
     train_s = time.time() - start
     iterations = int(np.asarray(jax.device_get(states.iteration))[0])
     report, first = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
+    best = evaluate_best(cfg, out, evaluate, metrics_fn, states)
     pre = jax.device_get(pre)
     summary = {
         "environment": environment(),
         "case": cfg.case,
         **report,
         "demo_path_length_m": float(np.linalg.norm(np.diff(demo[:, :3], axis=0), axis=-1).sum()),
+        "best_checkpoint": best,
         "pretrained_success": np.asarray(pre["pretrained_success"]).tolist(),
         "pretrained_path_length_m": np.asarray(pre["pretrained_path_length"]).tolist(),
         "num_envs": cfg.train.num_envs,
@@ -178,6 +181,21 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
         "nonfinite_episodes": int(np.sum(outcome["nonfinite"])),
     }
     return report, first
+
+
+def evaluate_best(cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like) -> dict:
+    """The ``hrl_best`` checkpoint (best greedy return seen in training) on the same evaluation
+    episodes as the final parameters: the final ones come one actor update after any greedy
+    check, so a run can hold the task in every logged iteration and still lose it at the end."""
+    directory = out / "checkpoints" / "hrl_best"
+    step = checkpoint.latest_step(directory)
+    if step is None:
+        return {}
+    states = checkpoint.restore(directory, like)
+    report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
+    keys = ("success_rate", "success_rate_per_seed", "learned_path_length_m", "grasp_dist_m",
+            "release_dist_m", "return")  # fmt: skip
+    return {"iteration": step, **{k: report[k] for k in keys}}
 
 
 def restore_run(run: Path, cfg: PickPlaceConfig, which: str = "latest"):
