@@ -56,11 +56,14 @@ class PickPlaceConfig(ViaPointConfig):
     dmp: DMPConfig = DMPConfig()
     goal_margin: float = 0.05
     hierarchy: HierarchyConfig = HierarchyConfig(sub_noise=0.1, meta_noise=0.01)
-    sub: DDPGConfig = DDPGConfig(prior_weight=1.0)
-    meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64, prior_weight=1.0)
-    """The meta-actor is held near its pre-trained goals too: without the proximal term its first
-    update (a critic fit on a few episodes) moved the grasp goal 18 cm and success fell 1 -> 0
-    (CPU, docs/BENCHMARKS.md); with it success held over 6 iterations."""
+    sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
+    meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64, prior_weight=5.0, normalize_q=True)
+    """Both actors are held near their pre-trained outputs, with the Q term scaled by 1/mean|Q|
+    (TD3+BC): a dropped object costs -270 (50 G(t)) against returns of -0.14, and with the
+    unscaled term one such exploring episode made the meta critic's Q jump and the grasp goal
+    move 6-24 cm (success 1 -> 0 at iteration 4); with plain DPG the first meta update moved it
+    18 cm. With these values the placement held over 12 iterations and the final evaluation (CPU,
+    1 seed, docs/BENCHMARKS.md); meta prior 2.0 let the grasp goal drift past 2 cm."""
     train: TrainConfig = TrainConfig(
         num_envs=512,
         iterations=30,
