@@ -27,7 +27,7 @@ from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import UR3PosePlant, pose_reference
 from hdmpjax.training import checkpoint
 from hdmpjax.training.logging import CSVLog
-from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
+from hdmpjax.training.runner import best_directory, environment, prepare_run_dir, train_chunks
 from hdmpjax.training.train import TrainConfig
 from hdmpjax.training.viapoint import DMPConfig, ViaPointConfig, make_run
 
@@ -190,7 +190,7 @@ def evaluate_best(cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like) -
     """The ``hrl_best`` checkpoint (best greedy return seen in training) on the same evaluation
     episodes as the final parameters: the final ones come one actor update after any greedy
     check, so a run can hold the task in every logged iteration and still lose it at the end."""
-    directory = out / "checkpoints" / "hrl_best"
+    directory = best_directory(out / "checkpoints", "hrl")
     step = checkpoint.latest_step(directory)
     if step is None:
         return {}
@@ -212,7 +212,8 @@ def restore_run(run: Path, cfg: PickPlaceConfig, which: str = "latest"):
     like = jax.eval_shape(init, keys)[0]
     if which not in ("latest", "best"):
         raise ValueError(f"checkpoint must be 'latest' or 'best', not {which!r}")
+    root = run / "checkpoints"
     states = checkpoint.restore(
-        run / "checkpoints" / ("hrl" if which == "latest" else "hrl_best"), like
+        root / "hrl" if which == "latest" else best_directory(root, "hrl"), like
     )
     return evaluate, metrics_fn, states

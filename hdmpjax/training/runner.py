@@ -55,6 +55,11 @@ def prepare_run_dir(cfg, out: Path, resume: bool) -> None:
     (out / "config.json").write_text(text)
 
 
+def best_directory(root: Path, name: str) -> Path:
+    """Where ``Best`` keeps agent ``name``'s best checkpoint under ``root`` (checkpoints/)."""
+    return root / f"{name}_best"
+
+
 class Best:
     """The best checkpoint so far by the greedy return (mean over seeds, measured in a chunk's
     last iteration, i.e. of the policy one update before the one saved), in
@@ -62,7 +67,7 @@ class Best:
     (read back on resume, so resuming keeps the same best)."""
 
     def __init__(self, root: Path, name: str):
-        self.directory = root / f"{name}_best"
+        self.directory = best_directory(root, name)
         self.record = root / f"{name}_best.json"
         self.value = -np.inf
         if self.record.exists():
