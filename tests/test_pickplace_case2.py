@@ -1,0 +1,43 @@
+"""Pick-and-place case 2 (paper V-C, the object moved): the tiny MJX run of its own experiment.
+
+Its own file so that pytest-xdist (``--dist loadfile``) runs it beside the case-1 run.
+"""
+
+import json
+
+import numpy as np
+
+from hdmpjax import cli
+from hdmpjax.demo import ur3_demos
+from hdmpjax.tasks.pickplace import PickPlaceTask
+
+CPU = [
+    "seeds=1",
+    "pretrain_iters=2000",
+    "eval_episodes=1",
+    "train.num_envs=1",
+    "train.iterations=1",
+    "train.iterations_per_chunk=1",
+    "train.sub_updates=2",
+    "train.meta_updates=2",
+    "train.sub_buffer=2000",
+]
+
+
+def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
+    """``hdmpjax train pickplace_case2`` end to end on CPU: its demo grasps the moved object, and
+    the pre-trained-then-trained policy's grasp lands near it, not near case 1's object."""
+    out = tmp_path / "pp2"
+    cli.main(["train", "pickplace_case2", "--out", str(out), *sum((["--set", s] for s in CPU), [])])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["case"] == 2 and summary["nonfinite_episodes"] == 0
+    traj = np.load(out / "trajectories.npz")
+    grasp = PickPlaceTask().grasp_step
+    moved, first = np.asarray(ur3_demos.OBJECT_CASE2[:2]), np.asarray(ur3_demos.OBJECT_CASE1[:2])
+    np.testing.assert_allclose(traj["demo"][grasp, :2], moved, atol=1e-6)  # case 2's own demo
+    # 2000 pre-training steps: the grasp lands 2.0 cm from the moved object's grasp point (CPU);
+    # case 1's object is 8 cm away
+    assert summary["grasp_dist_m"] < 0.04
+    reached = traj["learned"][0, grasp, :2]
+    assert np.linalg.norm(reached - moved) < np.linalg.norm(reached - first)
+    assert {"fig8_trajectory.png", "fig9_position.png"} <= {p.name for p in out.glob("*.png")}
