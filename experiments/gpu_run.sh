@@ -13,7 +13,8 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/gpu
 python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.devices())" >> "$OUT/gpu.txt"
 # pickplace: 5 seeds x 256 episodes, 30 iterations. Uncapped, 5 x 64 episodes took 7.0 s per
 # iteration on the H100 plus ~100 s of pre-training and compile (session 6): 5400 sequential
-# physics steps per iteration at ~1 ms each, latency-bound, so a 4x batch costs little; the
+# physics steps per iteration, 1.3 ms each with IK, DMP and networks: latency-bound at 320
+# lanes, so a 4x batch should cost little (to be measured); the
 # contact cap steps MJX 1.9x faster at batch 4096 (H200) and the slow MJX test places the demo's
 # object under it.
 PP_SET=${PP_SET:-"--set seeds=5 --set train.num_envs=256 --set train.iterations=30 --set max_contact_points=16 --set train.time_limit_s=380"}
