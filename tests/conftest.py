@@ -15,3 +15,13 @@ import jax  # noqa: E402
 jax.config.update("jax_numpy_rank_promotion", "raise")
 jax.config.update("jax_compilation_cache_dir", tempfile.mkdtemp(prefix="hdmpjax-xla-cache-"))
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
+
+LONGEST_FIRST = ("test_pickplace.py", "test_pickplace_case2.py")
+"""The two tiny MJX pick-and-place runs (5-7 min each on 2 CPU cores). Collected first, with
+``--no-loadscope-reorder`` (Makefile), xdist's ``loadfile`` hands one to each worker at the start
+and the short files fill in beside them; reordered by test count they ran last, side by side,
+and CI took 18.5 min instead of ~15."""
+
+
+def pytest_collection_modifyitems(items):
+    items.sort(key=lambda item: item.path.name not in LONGEST_FIRST)  # stable: the rest keep order
