@@ -6,22 +6,11 @@ Its own file so that pytest-xdist (``--dist loadfile``) runs it beside the case-
 import json
 
 import numpy as np
+from test_pickplace import CPU  # the case-1 run's tiny budget
 
 from hdmpjax import cli
 from hdmpjax.demo import ur3_demos
 from hdmpjax.tasks.pickplace import PickPlaceTask
-
-CPU = [
-    "seeds=1",
-    "pretrain_iters=2000",
-    "eval_episodes=1",
-    "train.num_envs=1",
-    "train.iterations=1",
-    "train.iterations_per_chunk=1",
-    "train.sub_updates=2",
-    "train.meta_updates=2",
-    "train.sub_buffer=2000",
-]
 
 
 def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
