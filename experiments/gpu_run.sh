@@ -14,9 +14,8 @@ python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.d
 # pickplace: 5 seeds x 256 episodes, 30 iterations. Uncapped, 5 x 64 episodes took 7.0 s per
 # iteration on the H100 plus ~100 s of pre-training and compile (session 6): 5400 sequential
 # physics steps per iteration, 1.3 ms each with IK, DMP and networks: latency-bound at 320
-# lanes, so a 4x batch should cost little (to be measured); the
-# contact cap steps MJX 1.9x faster at batch 4096 (H200) and the slow MJX test places the demo's
-# object under it.
+# lanes, so a 4x batch should cost little (to be measured); the contact cap steps MJX 1.9x
+# faster at batch 4096 (H200) and the slow MJX test places the demo's object under it.
 PP_SET=${PP_SET:-"--set seeds=5 --set train.num_envs=256 --set train.iterations=30 --set max_contact_points=16 --set train.time_limit_s=380"}
 PP_LIMIT=${PP_LIMIT:-560}
 REACH_SET=${REACH_SET:-"--set train.num_envs=128 --set train.iterations=30"}

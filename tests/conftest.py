@@ -20,7 +20,8 @@ LONGEST_FIRST = ("test_pickplace.py", "test_pickplace_case2.py")
 """The two tiny MJX pick-and-place runs (5-7 min each on 2 CPU cores). Collected first, with
 ``--no-loadscope-reorder`` (Makefile), xdist's ``loadfile`` hands one to each worker at the start
 and the short files fill in beside them. Reordered by test count they ran last, side by side:
-a clean-clone ``.ci/run`` took 18 min 55 s that way and 13 min 18 s this way (2 cores)."""
+a clean-clone ``.ci/run`` took 18 min 55 s that way and 13 min 18 s / 14 min 40 s this way
+(2 cores)."""
 
 
 def pytest_collection_modifyitems(items):

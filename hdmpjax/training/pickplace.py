@@ -204,14 +204,12 @@ def evaluate_best(cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like) -
 def restore_run(run: Path, cfg: PickPlaceConfig, which: str = "latest"):
     """The compiled functions of ``run``'s config and its trained states, the ``latest`` or the
     ``best`` checkpoint (no training: the states' structure comes from ``jax.eval_shape``)."""
-    from hdmpjax.training import checkpoint
-
+    if which not in ("latest", "best"):
+        raise ValueError(f"checkpoint must be 'latest' or 'best', not {which!r}")
     demo = demonstration(cfg)
     _, init, _, evaluate, metrics_fn = make_pickplace(cfg, demo)
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
     like = jax.eval_shape(init, keys)[0]
-    if which not in ("latest", "best"):
-        raise ValueError(f"checkpoint must be 'latest' or 'best', not {which!r}")
     root = run / "checkpoints"
     states = checkpoint.restore(
         root / "hrl" if which == "latest" else best_directory(root, "hrl"), like
