@@ -16,8 +16,8 @@ python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.d
 # physics steps per iteration, 1.3 ms each with IK, DMP and networks: latency-bound at 320
 # lanes, so a 4x batch should cost little (to be measured); the contact cap steps MJX 1.9x
 # faster at batch 4096 (H200) and the slow MJX test places the demo's object under it.
-PP_SET=${PP_SET:-"--set seeds=5 --set train.num_envs=256 --set train.iterations=30 --set max_contact_points=16 --set train.time_limit_s=380"}
-PP_LIMIT=${PP_LIMIT:-560}
+PP_SET=${PP_SET:-"--set seeds=5 --set train.num_envs=256 --set train.iterations=30 --set max_contact_points=16 --set train.time_limit_s=420"}
+PP_LIMIT=${PP_LIMIT:-580}
 REACH_SET=${REACH_SET:-"--set train.num_envs=128 --set train.iterations=30"}
 LIMIT=${LIMIT:-280}
 pack() {  # pack NAME: the run directory runs/NAME without checkpoints, and its log

@@ -163,3 +163,32 @@ def test_progress_is_a_bar_on_a_terminal_and_plain_lines_in_a_log():
     lines = log.getvalue().splitlines()
     assert len(lines) == 2 and lines[0].startswith("[hrl] it 5/10 ") and "eta" in lines[0]
     assert "\r" not in log.getvalue() and "success=0.5" in lines[0]
+
+
+def test_time_limit_skips_a_chunk_that_would_end_past_it(tmp_path, capsys):
+    """The budget counts from before pre-training and a chunk is not started when, by the last
+    chunk's time, it would end late: with 2 s chunks and a 7 s budget, the second chunk ends at
+    ~4-5 s (checkpoint saves included) and a third (ending past 6 s) is skipped. The states are
+    real (checkpointed) arrays."""
+    import dataclasses
+    import time
+
+    from hdmpjax.training.logging import CSVLog
+    from hdmpjax.training.train import TrainConfig
+
+    train = TrainConfig(iterations=10, iterations_per_chunk=1, time_limit_s=7.0)
+    cfg = dataclasses.replace(ViaPointConfig(seeds=2), train=train)
+
+    def init(keys):
+        return {"w": jax.numpy.zeros((2, 3))}, {}, np.zeros((2, 4, 3))
+
+    def chunk(states):
+        time.sleep(2.0)
+        return {"w": states["w"] + 1}, {"eval_return": np.zeros((2, 1))}
+
+    log = CSVLog(tmp_path / "metrics.csv", tensorboard=False)
+    states, _, _ = runner.train_chunks(cfg, tmp_path, "hrl", init, chunk, log, False, ())
+    assert float(states["w"][0, 0]) == 2.0  # two chunks ran, not ten
+    assert "stopped at iteration 2" in capsys.readouterr().out
+    assert runner.over_budget(5.0, 1.0, 4.1) and not runner.over_budget(5.0, 1.0, 3.9)
+    assert not runner.over_budget(0.0, 1e9, 1e9)  # 0: no limit

@@ -6,7 +6,8 @@ and goal and outputs the forcing term ``f`` of eq. 1. Option ``k`` is a DMP from
 the previous option ended to ``g_k``, lasting ``ends[k] - ends[k-1]`` steps; it is sub-terminal
 when its time is up (its phase has decayed to ``s_end``). Rewards:
 
-* sub-controller, intrinsic: ``r_int = -(w_speed |xd|^2 dt + [option ends] w_goal |x - g_k|)``
+* sub-controller, intrinsic: ``r_int = -(w_speed |xd|^2 dt + [option ends] w_goal |x - g_k|)
+  + w_task r_ext`` (``w_task`` = ``task_weight``, 0 by default)
 * meta-controller, extrinsic: the task's reward summed over the option (SMDP transition
   ``(s_0, g, R_ext, s')`` of Algorithm 1)
 
@@ -49,6 +50,10 @@ class HierarchyConfig:
     """Weight of |xd|^2 dt in the intrinsic reward (paper eq. 6)."""
     goal_weight: float = 10.0
     """Weight of the option's terminal distance to its goal in the intrinsic reward."""
+    task_weight: float = 0.0
+    """Weight of the task's (extrinsic) reward of each step in the intrinsic one (0: the
+    sub-controller sees only its goal and the speed term; > 0 it also pays, e.g., eq. 5's path
+    length, which the shape of its forcing term decides)."""
 
     @property
     def num_steps(self) -> int:
@@ -159,6 +164,7 @@ class HierarchicalAgent(NamedTuple):
         ending = n + 1 == span
         r_int = -(cfg.speed_weight * jnp.sum(xd_next**2) * self.dt)
         r_int = r_int - ending * cfg.goal_weight * jnp.linalg.norm(x_next - g)
+        r_int = r_int + cfg.task_weight * r_ext
         last = t + 1 == cfg.num_steps
         transition = Transition(
             actor_obs=actor_obs,

@@ -89,6 +89,7 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
     With ``resume`` the latest complete checkpoint is restored and the rows logged after it are
     dropped, so a run killed at any point continues bit-identically (the PRNG key is carried).
     """
+    started = time.time()  # train.time_limit_s counts pre-training and compile too
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
     states, pre_losses, pre_positions = init(keys)
     directory = out / "checkpoints" / name
@@ -99,19 +100,31 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
         log.drop_after(name, done)  # rows of a chunk logged but not checkpointed are redone
     best = Best(out / "checkpoints", name)
     progress = Progress(cfg.train.iterations, name)
-    started = time.time()
+    last_chunk_s = 0.0
     while done < cfg.train.num_chunks * cfg.train.iterations_per_chunk:
-        if cfg.train.time_limit_s and time.time() - started > cfg.train.time_limit_s:
-            print(f"[{name}] stopped at iteration {done}: train.time_limit_s reached", flush=True)
+        if over_budget(cfg.train.time_limit_s, time.time() - started, last_chunk_s):
+            print(
+                f"[{name}] stopped at iteration {done}: the next chunk (~{last_chunk_s:.0f} s) "
+                f"would end past train.time_limit_s={cfg.train.time_limit_s:g}",
+                flush=True,
+            )
             break
+        chunk_start = time.time()
         states, metrics = chunk(states)
         metrics = jax.device_get(metrics)
+        last_chunk_s = time.time() - chunk_start
         log.write(name, done, metrics)
         done += cfg.train.iterations_per_chunk
         checkpoint.save(directory, done, states, keep=cfg.train.keep_checkpoints)
         best.offer(done, float(np.mean(metrics["eval_return"][:, -1])), states)
         progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
     return states, pre_losses, pre_positions
+
+
+def over_budget(limit_s: float, elapsed_s: float, next_chunk_s: float) -> bool:
+    """Whether a chunk lasting ``next_chunk_s`` (the last one's time; the first includes its
+    compile, so the estimate errs long) would end past ``limit_s`` (0: no limit)."""
+    return bool(limit_s) and elapsed_s + next_chunk_s > limit_s
 
 
 def run_viapoint(cfg: ViaPointConfig, out: Path, resume: bool = False) -> dict:

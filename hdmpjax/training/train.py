@@ -54,8 +54,11 @@ class TrainConfig:
     keep_checkpoints: int = 3
     """Checkpoints kept (the newest); the best by greedy return is kept apart."""
     time_limit_s: float = 0.0
-    """Stop after the first chunk that ends past this wall time [s] and go on to the evaluation
-    (0: no limit); the summary says how many iterations ran."""
+    """Wall budget [s] of an agent's training, counted from the start of its pre-training
+    (compile included; 0: no limit). A chunk is not started when, by the last chunk's duration,
+    it would end past the budget; the run then goes on to its final evaluation and figures
+    (which come on top: on the H100 about 1-2 minutes for pickplace) and the summary says how
+    many iterations ran."""
     final_noise: float = 0.25
     """Exploration noise at the last iteration, as a fraction of the first (linear decay)."""
 
