@@ -27,7 +27,7 @@ def numpy_rollout(K, D, alpha, formulation, x0, g, tau, f_of_s, n, dt):
         f = f_of_s(s)
         if formulation == "paper":
             a = K * (g - x) - D * v + (g - x0) * f
-        elif formulation == "unscaled":
+        elif formulation in ("unscaled", "rotated"):  # "rotated" without a reference
             a = K * (g - x) - D * v + f
         else:
             a = K * (g - x) - D * v - K * (g - x0) * s + K * f
@@ -174,3 +174,35 @@ def test_rollout_gradient_matches_finite_differences():
     h = 1e-2
     fd = (loss(w + h * direction) - loss(w - h * direction)) / (2 * h)
     np.testing.assert_allclose(float(jnp.sum(grad * direction)), float(fd), rtol=2e-2)
+
+
+def test_rotated_formulation_turns_and_stretches_the_shape_with_the_goal():
+    """With the goal turned by R (1 rad about an axis normal to the demonstrated displacement,
+    so R is the smallest such turn) and the displacement stretched by 1.5, the
+    "rotated" DMP traces x0 + 1.5 R (demo - x0) (the exact invariance, up to float32), where the
+    "unscaled" one keeps the shape's world direction and loops; at the demonstrated goal both
+    are the same DMP."""
+    system = dmp.DMPSystem(formulation="rotated")
+    demo = detour_demo()
+    rbf = dmp.fit_rbf(dmp.DMPSystem(formulation="unscaled"), demo, DT, num_basis=50)
+    x0, g_d = rbf.task.x0, rbf.task.g
+    d = np.asarray(g_d - x0, np.float64)
+    axis = np.cross(d, [0.0, 0.0, 1.0])  # a turn about an axis normal to d is the smallest one
+    u = axis / np.linalg.norm(axis)
+    ux = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+    rot = np.eye(3) + np.sin(1.0) * ux + (1.0 - np.cos(1.0)) * ux @ ux  # 1 rad about u
+    rot = jnp.asarray(rot, jnp.float32)
+    g = x0 + 1.5 * rot @ (g_d - x0)
+
+    def roll(system, goal, reference):
+        args = (rbf.forcing, x0, goal, rbf.task.tau, rbf.task.scaled, demo.shape[0] - 1, DT)
+        return dmp.rollout(system, *args, reference=reference)
+
+    same = roll(system, g_d, g_d - x0)
+    unscaled = roll(dmp.DMPSystem(formulation="unscaled"), g_d, None)
+    np.testing.assert_allclose(np.asarray(same), np.asarray(unscaled), atol=1e-6)
+    want = x0[None] + 1.5 * (jnp.asarray(demo, jnp.float32) - x0[None]) @ rot.T
+    turned = roll(system, g, g_d - x0)
+    assert float(jnp.max(jnp.abs(turned - want))) < 1e-3  # the fit's own error is < 1 mm
+    kept = roll(dmp.DMPSystem(formulation="unscaled"), g, None)
+    assert float(jnp.max(jnp.abs(kept - want))) > 0.02

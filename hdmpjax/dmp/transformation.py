@@ -38,8 +38,8 @@ from jax import Array
 
 from hdmpjax.dmp import canonical
 
-Formulation = Literal["paper", "unscaled", "pastor"]
-FORMULATIONS: tuple[str, ...] = ("paper", "unscaled", "pastor")
+Formulation = Literal["paper", "unscaled", "pastor", "rotated"]
+FORMULATIONS: tuple[str, ...] = ("paper", "unscaled", "pastor", "rotated")
 
 
 @struct.dataclass
@@ -69,19 +69,44 @@ def forcing_scale(system: DMPSystem, x0: Array, g: Array, scaled: Array) -> Arra
     """Multiplier of ``f`` in eq. 1 for each dimension (``g - x0``, or 1 where not ``scaled``)."""
     if system.formulation == "paper":
         return jnp.where(scaled, g - x0, 1.0)
-    if system.formulation == "unscaled":
+    if system.formulation in ("unscaled", "rotated"):
         return jnp.ones_like(x0)
     if system.formulation == "pastor":
         return jnp.full_like(x0, system.K)
     raise ValueError(f"unknown DMP formulation {system.formulation!r}; choose from {FORMULATIONS}")
 
 
+def span_map(reference: Array, span: Array, moves: Array) -> Array:
+    """(3, 3) ``S = |span| / |reference| R`` with ``R`` the smallest rotation taking the
+    direction of ``reference`` onto that of ``span`` (Rodrigues); the identity where the
+    demonstration did not move (``moves`` False) or the goal turned the displacement around."""
+    n_ref = jnp.linalg.norm(reference)
+    n = jnp.linalg.norm(span)
+    a = reference / jnp.maximum(n_ref, 1e-9)
+    b = span / jnp.maximum(n, 1e-9)
+    v, c = jnp.cross(a, b), jnp.dot(a, b)
+    vx = jnp.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]], dtype=a.dtype)
+    rotation = jnp.eye(3, dtype=a.dtype) + vx + vx @ vx / jnp.maximum(1.0 + c, 1e-3)
+    usable = moves & (c > -0.99)
+    return jnp.where(usable, n / jnp.maximum(n_ref, 1e-9) * rotation, jnp.eye(3, dtype=a.dtype))
+
+
 def acceleration(
-    system: DMPSystem, x0: Array, g: Array, scaled: Array, state: DMPState, f: Array
+    system: DMPSystem,
+    x0: Array,
+    g: Array,
+    scaled: Array,
+    state: DMPState,
+    f: Array,
+    reference: Array | None = None,
 ) -> Array:
-    """Right-hand side of eq. 1, ``tau * dv/dt``."""
+    """Right-hand side of eq. 1, ``tau * dv/dt``; ``reference`` is the demonstration's
+    ``g - x0`` ("rotated" only; without it that formulation is "unscaled")."""
     spring = system.K * (g - state.x) - system.D * state.v
     extra = -system.K * (g - x0) * state.s if system.formulation == "pastor" else 0.0
+    if system.formulation == "rotated" and reference is not None:
+        moves = jnp.any(scaled[:3])
+        f = f.at[:3].set(span_map(reference[:3], (g - x0)[:3], moves) @ f[:3])
     return spring + extra + forcing_scale(system, x0, g, scaled) * f
 
 
@@ -94,9 +119,10 @@ def step(
     state: DMPState,
     f: Array,
     dt: float,
+    reference: Array | None = None,
 ) -> DMPState:
     """One semi-implicit Euler step of eqs. 1-3 with the forcing value ``f = f(state.s)``."""
-    v = state.v + dt / tau * acceleration(system, x0, g, scaled, state, f)
+    v = state.v + dt / tau * acceleration(system, x0, g, scaled, state, f, reference)
     x = state.x + dt / tau * v
     s = canonical.phase_step(state.s, dt, tau, system.alpha)
     return DMPState(x=x, v=v, s=s)
@@ -112,6 +138,7 @@ def rollout(
     num_steps: int,
     dt: float,
     xd0: Array | None = None,
+    reference: Array | None = None,
 ) -> Array:
     """Integrates one DMP for ``num_steps`` steps from rest (or from velocity ``xd0``).
 
@@ -122,6 +149,7 @@ def rollout(
       scaled: (D,) bool mask of the dimensions that take the ``(g - x0)`` scale.
       num_steps: static number of steps; dt: step in seconds.
       xd0: optional (D,) initial velocity dx/dt.
+      reference: optional (D,) the demonstration's ``g - x0`` ("rotated" formulation).
 
     Returns:
       (num_steps + 1, D) positions, the start included.
@@ -130,7 +158,7 @@ def rollout(
     init = DMPState(x=x0, v=tau * xd0, s=jnp.ones((), x0.dtype))
 
     def body(state: DMPState, _) -> tuple[DMPState, Array]:
-        nxt = step(system, x0, g, tau, scaled, state, forcing(state.s), dt)
+        nxt = step(system, x0, g, tau, scaled, state, forcing(state.s), dt, reference)
         return nxt, nxt.x
 
     _, xs = jax.lax.scan(body, init, length=num_steps)

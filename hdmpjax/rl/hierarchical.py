@@ -98,6 +98,8 @@ class HierarchicalAgent(NamedTuple):
     dt: float
     scaled: Array  # (K, D) bool: option dimensions that take the (g - x0) forcing scale
     fixed_goal: Array  # (D,) goal of the flat agent
+    spans: Any = None
+    """(K, D) the demonstration's ``g - x0`` of each option (the "rotated" DMP formulation)."""
     plant: Any = None
     """Optional system that tracks the DMP's output: ``reset(key) -> state``,
     ``step(state, reference) -> (state, measured)`` and ``info(state) -> metrics`` (e.g. the UR3
@@ -151,7 +153,10 @@ class HierarchicalAgent(NamedTuple):
         noise_scale = cfg.sub_noise * state.sub.actor["constants"]["out_std"] * explore
         f = self.sub.act(state.sub, actor_obs) + noise_scale * noise
         dmp = DMPState(x=x, v=tau * xd, s=s)
-        nxt = transformation.step(self.system, x_start, g, tau, self.scaled[k], dmp, f, self.dt)
+        reference = None if self.spans is None else self.spans[k]
+        nxt = transformation.step(
+            self.system, x_start, g, tau, self.scaled[k], dmp, f, self.dt, reference
+        )
         x_next, xd_next = nxt.x, nxt.v / tau
         if self.plant is None:
             measured_next, measured_xd, info = x_next, xd_next, {}

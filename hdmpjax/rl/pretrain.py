@@ -28,6 +28,7 @@ class OptionTargets(NamedTuple):
     scaled: Array  # (K, D) bool: option dimensions with |g - x0| >= min_amplitude
     meta_inputs: Array  # (K, 1): episode phase at each option start
     meta_targets: Array  # (K, D): demonstrated position at each option end
+    spans: Array  # (K, D): the demonstration's g - x0 of each option
 
 
 def option_targets(
@@ -55,7 +56,7 @@ def option_targets(
             f"the last option must end at the demonstration's last step ({num_steps}), "
             f"got segment_ends={segment_ends}"
         )
-    inputs, targets, scaled, meta_inputs = [], [], [], []
+    inputs, targets, scaled, meta_inputs, spans = [], [], [], [], []
     start = 0
     for end in segment_ends:
         piece = positions[start : end + 1]
@@ -70,6 +71,7 @@ def option_targets(
             inputs.append(jnp.concatenate([s[:, None], jnp.asarray(goal, s.dtype)], axis=1))
             targets.append(target)
         scaled.append(task.scaled)
+        spans.append(task.g - task.x0)
         meta_inputs.append(np.exp(-system.alpha * start / num_steps))
         start = end
     meta_targets = positions[np.array(segment_ends)]
@@ -79,4 +81,5 @@ def option_targets(
         scaled=jnp.stack(scaled),
         meta_inputs=jnp.asarray(meta_inputs, jnp.float32)[:, None],
         meta_targets=jnp.asarray(meta_targets, jnp.float32),
+        spans=jnp.stack(spans).astype(jnp.float32),
     )

@@ -1,9 +1,10 @@
 """The ``generalize`` experiment (paper V-B, Fig. 6): one demo, RL to four new targets P1-P4.
 
-For each target the hierarchical agent starts from the same pre-training on the demonstration
-(which ends at the initial target) and is rewarded by eq. 5 with the new target as ``g``. The
-report gives, per target and seed, the final TCP distance and the first iteration at which the
-greedy policy came within 1 cm (the paper: about 80-100 iterations).
+For each target the hierarchical agent starts from a pre-training on the demonstration (which
+ends at the initial target) and is rewarded by eq. 5 with the new target as ``g``; the targets
+and seeds train side by side in one compiled batch. The report gives, per target and seed, the
+final TCP distance and the first iteration at which the greedy policy came within 1 cm (the
+paper: about 80-100 iterations).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.reach import DEMOS, ReachConfig
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
-from hdmpjax.training.viapoint import make_run
+from hdmpjax.training.viapoint import DMPConfig, make_run
 
 TARGETS = tuple(tuple(float(v) for v in p) for p in ur3_demos.GENERALIZATION_TARGETS)
 
@@ -33,6 +34,8 @@ TARGETS = tuple(tuple(float(v) for v in p) for p in ur3_demos.GENERALIZATION_TAR
 @dataclasses.dataclass(frozen=True)
 class GeneralizeConfig(ReachConfig):
     demo: str = "initial"
+    dmp: DMPConfig = DMPConfig()
+    """'unscaled', as in the runs measured so far (all 20 within 1 cm without physics)."""
     task: ReachTask = ReachTask(num_steps=250, segment_ends=(125, 250))
     goal_margin: float = 0.1
     targets: tuple[tuple[float, ...], ...] = TARGETS
@@ -53,34 +56,59 @@ def first_within(log: Path, agent: str, seeds: int, radius: float) -> list[int |
     return out
 
 
+class TargetLog:
+    """Writes the lanes of a (targets x seeds) batch as agents ``P1..Pn``, seeds ``0..seeds-1``."""
+
+    def __init__(self, log: CSVLog, names: list[str], seeds: int):
+        self.log, self.names, self.seeds = log, names, seeds
+
+    def drop_after(self, agent: str, iteration: int) -> None:
+        for name in self.names:
+            self.log.drop_after(name, iteration)
+
+    def write(self, agent: str, first_iteration: int, metrics: dict) -> None:
+        for k, name in enumerate(self.names):
+            lanes = slice(k * self.seeds, (k + 1) * self.seeds)
+            self.log.write(name, first_iteration, {m: v[lanes] for m, v in metrics.items()})
+
+
 def run_generalize(cfg: GeneralizeConfig, out: Path) -> dict:
+    """All targets x seeds train as one vmapped batch: one compile, one run (lane ``k * seeds +
+    s`` is seed ``s`` of target ``k``); each lane pre-trains on the demo on its own key."""
     demo_full = DEMOS[cfg.demo](cfg.demo_seed)
     goals = {f"P{k + 1}": target for k, target in enumerate(cfg.targets)}
     check_reachable(goals, demo_full.orientation[-1], UR3PickPlace().home_q)
     prepare_run_dir(cfg, out, resume=False)
     demo = np.asarray(demo_full.position)
     plant = make_plant(demo_full.orientation[0]) if cfg.physics else None
-    log = CSVLog(out / "metrics.csv")
+    names, n = list(goals), cfg.seeds
+    lanes = dataclasses.replace(cfg, seeds=len(names) * n)
+    lane_goals = np.repeat(np.asarray(cfg.targets, np.float32), n, axis=0)
+    start = time.time()
+    _, init, chunk, evaluate = make_run(lanes, demo, True, plant, goals=lane_goals)
+    log = TargetLog(CSVLog(out / "metrics.csv"), names, n)
+    shown = ("goal_dist", "path_length", "eval_return")
+    states, _, pre = train_chunks(lanes, out, "targets", init, chunk, log, False, shown)
+    final = np.asarray(jax.device_get(evaluate(states)).positions)
+    pre = np.asarray(pre)
     summary: dict = {"environment": environment(), "targets": {}}
     paths = {"demo": demo}
-    start = time.time()
-    for k, target in enumerate(cfg.targets):
-        name = f"P{k + 1}"
-        cfg_k = dataclasses.replace(cfg, task=dataclasses.replace(cfg.task, target=tuple(target)))
-        _, init, chunk, evaluate = make_run(cfg_k, demo, True, plant)
-        shown = ("goal_dist", "path_length", "eval_return")
-        states, _, pre = train_chunks(cfg_k, out, name, init, chunk, log, False, shown)
-        final = np.asarray(jax.device_get(evaluate(states)).positions)
-        paths[name], paths[f"{name}_pretrained"] = final, np.asarray(pre)
+    for k, (name, target) in enumerate(goals.items()):
+        mine = slice(k * n, (k + 1) * n)
+        paths[name], paths[f"{name}_pretrained"] = final[mine], pre[mine]
         summary["targets"][name] = {
             "target": list(target),
-            "final_dist_m": np.linalg.norm(final[:, -1] - np.asarray(target), axis=-1).tolist(),
-            "pretrained_dist_m": float(np.linalg.norm(np.asarray(pre)[0, -1] - np.asarray(target))),
+            "final_dist_m": np.linalg.norm(final[mine, -1] - np.asarray(target), axis=-1).tolist(),
+            "pretrained_dist_m": float(np.linalg.norm(pre[k * n, -1] - np.asarray(target))),
             "first_iteration_within_1cm": first_within(
-                out / "metrics.csv", name, cfg.seeds, cfg.task.success_radius
+                out / "metrics.csv", name, n, cfg.task.success_radius
             ),
         }
+    iterations = int(np.asarray(jax.device_get(states.iteration))[0])
+    summary["iterations"] = iterations
+    summary["num_envs"] = cfg.train.num_envs
     summary["wall_s"] = time.time() - start
+    summary["episodes_per_s"] = iterations * cfg.train.num_envs * lanes.seeds / summary["wall_s"]
     np.savez(out / "trajectories.npz", **paths)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

@@ -37,7 +37,11 @@ class ReachConfig(ViaPointConfig):
     physics: bool = True
     """Track the DMP with the UR3 in MJX (False: the DMP output is the position)."""
     task: ReachTask = ReachTask()
-    dmp: DMPConfig = DMPConfig()
+    dmp: DMPConfig = DMPConfig(formulation="paper")
+    """Eq. 1 as the paper writes it, ``(g - x0) f``: when the meta-controller moves a corner of
+    the detour, each option's shape shrinks with its displacement, so the path shortens with the
+    goals (without physics, 2 seeds, 64 episodes x 40 iterations: 0.459 m -> 0.231 / 0.268 m;
+    'unscaled' kept the shape's size and reached only 0.433-0.452 m; docs/BENCHMARKS.md)."""
     hierarchy: HierarchyConfig = HierarchyConfig(sub_noise=0.1)
     sub: DDPGConfig = DDPGConfig(prior_weight=1.0)
     meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64)

@@ -33,7 +33,8 @@ class DMPConfig:
     D: float = 20.0
     """Damping (2 sqrt(K): critically damped)."""
     formulation: str = "unscaled"
-    """'paper' ((g - x0) f), 'unscaled' or 'pastor'. The options use 'unscaled': when the
+    """'paper' ((g - x0) f), 'unscaled', 'pastor' or 'rotated' (f turned and stretched with the
+    option's displacement, ``transformation``). The options use 'unscaled': when the
     meta-controller moves a goal, the paper's (g - x0) scale multiplies the shape by the ratio of
     amplitudes (5x for the first via-point here: a 0.69 m path with a 7 cm dip below the start,
     against 0.38 m unscaled, measured with goals set to the via-points; docs/BENCHMARKS.md)."""
@@ -97,6 +98,7 @@ def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=None)
         dt=cfg.task.dt,
         scaled=targets.scaled,
         fixed_goal=jnp.asarray(demo[-1], jnp.float32),
+        spans=targets.spans,
         plant=plant,
     )
     return agent, targets
@@ -109,24 +111,36 @@ def make_run(
     plant=None,
     reward_fn=None,
     metrics_fn=None,
+    goals=None,
 ):
     """``init(keys) -> states``, ``chunk(states) -> (states, metrics)`` and
     ``evaluate(states, keys)``, all over seeds.
 
     ``reward_fn`` / ``metrics_fn`` default to ``cfg.task``'s reward and distances towards
-    ``cfg.task.target`` (a new goal, V-B) or the demo's end. ``evaluate`` runs the greedy policy
-    once per key of ``keys`` (shape (seeds, n, 2)); without keys once per seed with its own key.
+    ``cfg.task.target`` (a new goal, V-B) or the demo's end. ``goals`` (shape (seeds, D)) gives
+    each seed its own goal for those defaults instead, in the same compiled functions (V-B's four
+    targets in one batch). ``evaluate`` runs the greedy policy once per key of ``keys`` (shape
+    (seeds, n, 2)); without keys once per seed with its own key.
     """
     agent, targets = build(cfg, demo, hierarchical, plant)
     target = getattr(cfg.task, "target", None)
     goal = jnp.asarray(demo[-1] if target is None else target, jnp.float32)
-    reward_fn = trainer_reward(cfg, goal) if reward_fn is None else reward_fn
-    if metrics_fn is None:
-        metrics_fn = lambda episode: cfg.task.distances(episode.positions, goal)  # noqa: E731
+    if goals is None:
+        goals = jnp.broadcast_to(goal, (cfg.seeds, *goal.shape))
+    goals = jnp.asarray(goals, jnp.float32)
+    if goals.shape[0] != cfg.seeds:
+        raise ValueError(f"goals has {goals.shape[0]} rows for {cfg.seeds} seeds")
     x0 = jnp.asarray(demo[0], jnp.float32)
-    trainer = make_trainer(agent, reward_fn, metrics_fn, x0, cfg.train)
 
-    def init_one(key: Array):
+    def trainer_for(goal: Array):
+        reward = trainer_reward(cfg, goal) if reward_fn is None else reward_fn
+        metrics = metrics_fn
+        if metrics is None:
+            metrics = lambda episode: cfg.task.distances(episode.positions, goal)  # noqa: E731
+        return reward, metrics, make_trainer(agent, reward, metrics, x0, cfg.train)
+
+    def init_one(key: Array, goal: Array):
+        _, metrics, trainer = trainer_for(goal)
         key_sub, key_meta, key_init = jax.random.split(key, 3)
         sub_actor, sub_losses = fit_actor(
             key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets, cfg.pretrain_iters
@@ -140,17 +154,24 @@ def make_run(
         )
         state, pre = trainer.init(key_init, sub_actor, meta_actor)
         report = {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}
-        report |= {f"pretrained_{k}": v for k, v in metrics_fn(pre).items()}
+        report |= {f"pretrained_{k}": v for k, v in metrics(pre).items()}
         return state, report, pre.positions
 
-    init = jax.jit(jax.vmap(init_one))
-    chunk = jax.jit(jax.vmap(trainer.chunk), donate_argnums=0)
+    init = jax.jit(lambda keys: jax.vmap(init_one)(keys, goals))
+    chunk = jax.jit(
+        lambda states: jax.vmap(lambda s, g: trainer_for(g)[2].chunk(s))(states, goals),
+        donate_argnums=0,
+    )
 
-    def greedy(state, key):
-        return agent.episode(state.agent, reward_fn, x0, key, 0.0)
+    def greedy(state, key, goal):
+        return agent.episode(state.agent, trainer_for(goal)[0], x0, key, 0.0)
 
-    many = jax.jit(jax.vmap(jax.vmap(greedy, in_axes=(None, 0))))
-    once = jax.jit(jax.vmap(lambda s: greedy(s, s.key)))
+    many = jax.jit(
+        lambda states, keys: jax.vmap(jax.vmap(greedy, in_axes=(None, 0, None)))(
+            states, keys, goals
+        )
+    )
+    once = jax.jit(lambda states: jax.vmap(lambda s, g: greedy(s, s.key, g))(states, goals))
 
     def evaluate(states, keys=None):
         return once(states) if keys is None else many(states, keys)
