@@ -50,6 +50,32 @@ def test_tiny_improve_run_without_physics(tmp_path):
     assert (tmp_path / "trajectories.npz").exists()
 
 
+def test_rl_shortens_the_poor_demo_and_still_arrives(tmp_path):
+    """V-A without physics, 16 episodes x 30 iterations (~35 s on 2 cores): the pre-trained DMP
+    replays the 0.459 m detour; RL moves its corners and the paper's (g - x0) scaling shrinks each
+    option with them, so the path gets at least 20 % shorter and still ends within 1 cm (seeds
+    0-2: 0.285 / 0.330 / 0.292 m, 2.6-3.9 mm)."""
+    cfg = apply_overrides(
+        ReachConfig(),
+        [
+            "seeds=1",
+            "physics=False",
+            "goal_copies=2",
+            "train.num_envs=16",
+            "train.iterations=30",
+            "train.iterations_per_chunk=30",
+            "train.sub_buffer=20000",
+            "train.meta_buffer=2000",
+        ],
+    )
+    summary = run_reach(cfg, tmp_path)
+    demo = summary["demo"]["path_length_m"][0]
+    pretrained, learned = summary["pretrained"], summary["learned"]
+    assert abs(pretrained["path_length_m"][0] - demo) < 0.1 * demo  # seeds 0-2: 0.459-0.424 m
+    assert learned["path_length_m"][0] < 0.8 * min(demo, pretrained["path_length_m"][0])
+    assert learned["final_dist_m"][0] < 0.01
+
+
 def test_tiny_generalize_run_moves_the_goal_toward_a_new_target(tmp_path):
     """Without physics, 30 iterations bring the DMP from ~6 cm to within 2 cm of a new target."""
     from hdmpjax.training.generalize import GeneralizeConfig, run_generalize
