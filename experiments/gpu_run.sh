@@ -12,11 +12,14 @@ export XLA_FLAGS=--xla_gpu_triton_gemm_any=true JAX_DEFAULT_MATMUL_PRECISION=hig
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/gpu.txt"
 python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.devices())" >> "$OUT/gpu.txt"
 # Each training part gets train.time_limit_s (counted from pre-training, compile included) and a
-# part timeout EVAL_MARGIN s longer, for the final evaluation and figures. Session 7 (H100):
-# pickplace 5 x 256 episodes: init ~90 s, first 5-iteration chunk 137 s, then 16 s/iteration;
-# improve 5 x 128: 4.2 s/iteration; generalize trains its 4 targets x 5 seeds as one batch.
-EVAL_MARGIN=${EVAL_MARGIN:-160}
-PP_TIME=${PP_TIME:-420}
+# part timeout a margin longer, for the final evaluation and figures (PP_MARGIN: 5 x 32
+# episodes of 1350 steps, twice, with their compile; REACH_MARGIN: 400-step episodes). Session
+# 7 (H100): pickplace 5 x 256 episodes: init ~90 s, first 5-iteration chunk 137 s, then 16 s
+# per iteration; improve 5 x 128: 4.2 s/iteration; generalize trains its 4 targets x 5 seeds
+# as one batch. A device call is at most 600 s, the wheel install ~15 s of it.
+PP_MARGIN=${PP_MARGIN:-160}
+REACH_MARGIN=${REACH_MARGIN:-100}
+PP_TIME=${PP_TIME:-400}
 PP_SET=${PP_SET:-"--set seeds=5 --set train.num_envs=256 --set train.iterations=30 --set max_contact_points=16"}
 IMPROVE_TIME=${IMPROVE_TIME:-330}
 IMPROVE_SET=${IMPROVE_SET:-"--set train.num_envs=128 --set train.iterations=60"}
@@ -26,9 +29,9 @@ pack() {  # pack NAME: the run directory runs/NAME without checkpoints, and its 
   tar czf "$OUT/$1.tar.gz" --exclude=checkpoints "runs/$1" "$OUT/$1.log" 2>/dev/null
   rm -f "$OUT/$1.log"
 }
-train() {  # train NAME SECONDS --set ...: one experiment under its budget, then pack it
-  local name=$1 seconds=$2; shift 2
-  timeout $((seconds + EVAL_MARGIN)) python3 experiments/train.py "$name" --out "runs/$name" \
+train() {  # train NAME SECONDS MARGIN --set ...: one experiment under its budget, then pack it
+  local name=$1 seconds=$2 margin=$3; shift 3
+  timeout $((seconds + margin)) python3 experiments/train.py "$name" --out "runs/$name" \
     "$@" --set train.time_limit_s="$seconds" > "$OUT/$name.log" 2>&1
   local rc=$?; pack "$name"; return $rc
 }
@@ -39,9 +42,9 @@ for part in "$@"; do
       > "$OUT/physics.log" 2>&1 ;;
     dmp) timeout 120 python3 experiments/benchmark.py --out "$OUT/bench_dmp_gpu.json" \
       --batches 1 64 1024 16384 > "$OUT/dmp.log" 2>&1 ;;
-    improve) train improve "$IMPROVE_TIME" $IMPROVE_SET ;;
-    generalize) train generalize "$GEN_TIME" $GEN_SET ;;
-    pickplace|pickplace_case2) train "$part" "$PP_TIME" $PP_SET ;;
+    improve) train improve "$IMPROVE_TIME" "$REACH_MARGIN" $IMPROVE_SET ;;
+    generalize) train generalize "$GEN_TIME" "$REACH_MARGIN" $GEN_SET ;;
+    pickplace|pickplace_case2) train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET ;;
     trainbench) timeout ${TRAINBENCH_LIMIT:-400} python3 experiments/benchmark.py \
       --out "$OUT/bench_train_gpu.json" --skip-dmp --train-batches ${TRAINBENCH_BATCHES:-64 256 1024} \
       > "$OUT/trainbench.log" 2>&1 ;;
