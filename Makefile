@@ -15,7 +15,7 @@ fmt:
 	ruff format . && ruff check --fix .
 
 test:
-	JAX_PLATFORMS=cpu $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder -m "not slow and not gpu" tests
+	JAX_PLATFORMS=cpu $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder --durations=15 -m "not slow and not gpu" tests
 
 test-all:
 	$(PY) -m pytest -q tests

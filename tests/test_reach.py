@@ -28,28 +28,6 @@ def test_time_to_goal_is_when_the_path_stays_inside():
     assert time_to_goal(path[:4], np.array([1.0]), 0.1, 0.01) == float("inf")
 
 
-def test_tiny_improve_run_without_physics(tmp_path):
-    """The host loop end to end on CPU (the MJX plant is exercised on GPU; see docs)."""
-    cfg = apply_overrides(
-        ReachConfig(),
-        [
-            "seeds=1",
-            "physics=False",
-            "pretrain_iters=2000",
-            "goal_copies=1",
-            "train.num_envs=2",
-            "train.iterations=2",
-            "train.iterations_per_chunk=1",
-            "train.sub_buffer=2000",
-            "train.meta_buffer=100",
-        ],
-    )
-    summary = run_reach(cfg, tmp_path)
-    assert json.loads((tmp_path / "summary.json").read_text())["demo"]["path_length_m"][0] > 0.25
-    assert np.isfinite(summary["learned"]["final_dist_m"][0])
-    assert (tmp_path / "trajectories.npz").exists()
-
-
 def test_rl_shortens_the_poor_demo_and_still_arrives(tmp_path):
     """V-A without physics, 16 episodes x 30 iterations (~35 s on 2 cores): the pre-trained DMP
     replays the 0.459 m detour; RL moves its corners and the paper's (g - x0) scaling shrinks each
@@ -74,6 +52,8 @@ def test_rl_shortens_the_poor_demo_and_still_arrives(tmp_path):
     assert abs(pretrained["path_length_m"][0] - demo) < 0.1 * demo  # seeds 0-2: 0.459-0.424 m
     assert learned["path_length_m"][0] < 0.8 * min(demo, pretrained["path_length_m"][0])
     assert learned["final_dist_m"][0] < 0.01
+    assert json.loads((tmp_path / "summary.json").read_text())["learned"] == learned
+    assert (tmp_path / "trajectories.npz").exists()
 
 
 def test_tiny_generalize_run_moves_the_goal_toward_a_new_target(tmp_path):

@@ -165,25 +165,28 @@ def test_progress_is_a_bar_on_a_terminal_and_plain_lines_in_a_log():
     assert "\r" not in log.getvalue() and "success=0.5" in lines[0]
 
 
-def test_time_limit_skips_a_chunk_that_would_end_past_it(tmp_path, capsys):
+def test_time_limit_skips_a_chunk_that_would_end_past_it(tmp_path, capsys, monkeypatch):
     """The budget counts from before pre-training and a chunk is not started when, by the last
-    chunk's time, it would end late: with 2 s chunks and a 7 s budget, the second chunk ends at
-    ~4-5 s (checkpoint saves included) and a third (ending past 6 s) is skipped. The states are
-    real (checkpointed) arrays."""
+    chunk's time, it would end late: on a clock where pre-training takes 1 s and each chunk 2 s,
+    a 6 s budget runs two chunks (ending at 3 s and 5 s) and skips a third (it would end at 7 s).
+    The states are real (checkpointed) arrays; only the runner's clock is simulated."""
     import dataclasses
-    import time
+    import types
 
     from hdmpjax.training.logging import CSVLog
     from hdmpjax.training.train import TrainConfig
 
-    train = TrainConfig(iterations=10, iterations_per_chunk=1, time_limit_s=7.0)
+    now = [0.0]
+    monkeypatch.setattr(runner, "time", types.SimpleNamespace(time=lambda: now[0]))
+    train = TrainConfig(iterations=10, iterations_per_chunk=1, time_limit_s=6.0)
     cfg = dataclasses.replace(ViaPointConfig(seeds=2), train=train)
 
     def init(keys):
+        now[0] += 1.0
         return {"w": jax.numpy.zeros((2, 3))}, {}, np.zeros((2, 4, 3))
 
     def chunk(states):
-        time.sleep(2.0)
+        now[0] += 2.0
         return {"w": states["w"] + 1}, {"eval_return": np.zeros((2, 1))}
 
     log = CSVLog(tmp_path / "metrics.csv", tensorboard=False)
