@@ -118,8 +118,44 @@ def plot_generalize(run: Path) -> list[Path]:
     ]
 
 
+def plot_curves(run: Path) -> list[Path]:
+    """Learning curves from ``metrics.csv`` alone, for a run stopped before its final evaluation
+    (no ``summary.json`` / ``trajectories.npz``): pick-and-place success and return, or the
+    greedy distance to the goal and path length of each agent (seed means)."""
+    rows = list(csv.DictReader((run / "metrics.csv").open()))
+    if rows and "success" in rows[0]:
+        from plot_pickplace import _curves
+
+        return [_curves(run)]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for agent in sorted({r["agent"] for r in rows}):
+        mine = [r for r in rows if r["agent"] == agent]
+        its = sorted({int(r["iteration"]) for r in mine})
+        for ax, key in zip(axes, ("goal_dist", "path_length"), strict=True):
+            at = [[float(r[key]) for r in mine if int(r["iteration"]) == i] for i in its]
+            ax.plot(its, [np.mean(v) for v in at], label=agent)
+    axes[0].axhline(0.01, color="gray", lw=0.8, ls=":")
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel("greedy final distance to the goal [m]")
+    axes[1].set_ylabel("greedy TCP path length [m]")
+    for ax in axes:
+        ax.set_xlabel("iteration")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    out = run / "curves_goal_path.png"
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return [out]
+
+
 def plot_run(run: Path) -> list[Path]:
-    """The figures of whichever experiment wrote ``run``."""
+    """The figures of whichever experiment wrote ``run`` (only its learning curves if it
+    stopped before the final evaluation)."""
+    if not (run / "summary.json").exists() or not (run / "trajectories.npz").exists():
+        if not (run / "metrics.csv").exists():
+            raise FileNotFoundError(f"{run} has neither a summary.json nor a metrics.csv")
+        print(f"note: {run} has no final evaluation (stopped before it); plotting its curves")
+        return plot_curves(run)
     data = np.load(run / "trajectories.npz")
     if "case" in json.loads((run / "summary.json").read_text()):
         from plot_pickplace import plot_pickplace

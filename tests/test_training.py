@@ -195,3 +195,29 @@ def test_time_limit_skips_a_chunk_that_would_end_past_it(tmp_path, capsys, monke
     assert "stopped at iteration 2" in capsys.readouterr().out
     assert runner.over_budget(5.0, 1.0, 4.1) and not runner.over_budget(5.0, 1.0, 3.9)
     assert not runner.over_budget(0.0, 1e9, 1e9)  # 0: no limit
+
+
+def test_a_run_stopped_before_its_evaluation_still_plots_its_curves(tmp_path, capsys):
+    """A run killed before ``summary.json`` (e.g. by a device call's time limit) keeps its
+    metrics: ``plot_run`` draws the learning curves from ``metrics.csv`` alone."""
+    import sys
+    from pathlib import Path
+
+    from hdmpjax.training.logging import CSVLog
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    import plot
+
+    reach, pick = tmp_path / "reach", tmp_path / "pick"
+    for run in (reach, pick):
+        run.mkdir()
+    ones = np.ones((2, 3))
+    CSVLog(reach / "metrics.csv", False).write("P1", 0, {"goal_dist": ones, "path_length": ones})
+    keys = ("success", "explore_success", "eval_return", "explore_return")
+    CSVLog(pick / "metrics.csv", False).write("hrl", 0, {k: ones for k in keys})
+    assert [p.name for p in plot.plot_run(reach)] == ["curves_goal_path.png"]
+    assert [p.name for p in plot.plot_run(pick)] == ["curves_success_return.png"]
+    assert (reach / "curves_goal_path.png").stat().st_size > 1000
+    assert "no final evaluation" in capsys.readouterr().out
+    with pytest.raises(FileNotFoundError, match="neither a summary.json nor a metrics.csv"):
+        plot.plot_run(tmp_path)
