@@ -79,3 +79,23 @@ def test_tiny_generalize_run_moves_the_goal_toward_a_new_target(tmp_path):
     summary = run_generalize(cfg, tmp_path)["targets"]["P1"]
     assert summary["pretrained_dist_m"] > 0.05
     assert summary["final_dist_m"][0] < 0.02
+
+
+def test_replay_plays_a_reference_through_the_arm_and_measures_it():
+    """``experiments/replay_reach.py``'s replay: the first 100 steps of the detour demo, sent to
+    the env's IK and servos in C MuJoCo, are tracked within 1 mm and keep their length."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    from replay_reach import replay
+
+    from hdmpjax.demo import ur3_demos
+    from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+
+    demo = ur3_demos.detour_reach(0)
+    reference = np.asarray(demo.position[:101])
+    report = replay(UR3PickPlace(), reference, np.asarray(demo.orientation[0]))
+    assert report["tracking_error_max_m"] < 1e-3 and not report["nonfinite"]
+    assert abs(report["tracked_path_m"] - report["reference_path_m"]) < 2e-3
+    assert report["reference_path_m"] > 0.05  # the arm moved
