@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
@@ -45,6 +46,10 @@ class PickPlaceConfig(ViaPointConfig):
     """1: the horizontal/vertical demo; 2: the same with the object moved (paper V-C)."""
     object_noise: float = 0.005
     """Half-width [m] of the uniform xy noise of the object's start, in training and evaluation."""
+    physics: bool = True
+    """Track the DMP with the UR3 in MJX. False: the DMP's output is the pose, the object counts
+    as held (G = 0) and success is not measured (NaN); a fast CPU study of eq. 7's path and
+    goal terms only, not a result."""
     max_contact_points: int = -1
     """MJX contact cap of the env (hdmpjax.envs.PickPlaceConfig.max_contact_points; -1: none)."""
     eval_episodes: int = 32
@@ -101,16 +106,18 @@ def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray):
             f"train.sub_buffer={cfg.train.sub_buffer} cannot take one iteration's "
             f"{per_iteration} transitions (train.num_envs x task.num_steps); raise it"
         )
-    env = UR3PickPlace(env_config(cfg))
+    plant = UR3PosePlant(UR3PickPlace(env_config(cfg))) if cfg.physics else None
     points = cfg.task.points(demo)
+    unmeasured = {"on_shelf": jnp.nan, "finger_closure": jnp.zeros(()), "nonfinite": False}
 
     def reward_fn(t, x, xd, info):
         return cfg.task.reward_terms(points, t, x, xd, info)
 
     def metrics_fn(episode):
-        return cfg.task.outcome(points, episode.positions, episode.final_info)
+        info = episode.final_info if cfg.physics else unmeasured
+        return cfg.task.outcome(points, episode.positions, info)
 
-    run = make_run(cfg, demo, True, UR3PosePlant(env), reward_fn, metrics_fn)
+    run = make_run(cfg, demo, True, plant, reward_fn, metrics_fn)
     return (*run, metrics_fn)
 
 
