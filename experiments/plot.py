@@ -57,11 +57,15 @@ def plot_viapoint(run: Path) -> list[Path]:
     ax2.set_xlabel("iteration")
     ax2.set_ylabel("distance at the via-point's step [m] (mean over seeds)")
     ax2.legend(fontsize=8)
+    return [_save(fig, run / "fig3_viapoint.png")]
+
+
+def _save(fig, out: Path) -> Path:
+    """Lays out ``fig``, writes it to ``out`` (120 dpi) and closes it."""
     fig.tight_layout()
-    out = run / "fig3_viapoint.png"
     fig.savefig(out, dpi=120)
     plt.close(fig)
-    return [out]
+    return out
 
 
 def _save_3d(fig, ax, title: str, out: Path) -> Path:
@@ -71,10 +75,7 @@ def _save_3d(fig, ax, title: str, out: Path) -> Path:
     ax.set_zlabel("z [m]")
     ax.legend(fontsize=8)
     ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def plot_reach(run: Path) -> list[Path]:
@@ -141,11 +142,7 @@ def plot_curves(run: Path) -> list[Path]:
     for ax in axes:
         ax.set_xlabel("iteration")
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = run / "curves_goal_path.png"
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return [out]
+    return [_save(fig, run / "curves_goal_path.png")]
 
 
 def plot_run(run: Path) -> list[Path]:
