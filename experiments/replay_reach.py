@@ -18,11 +18,8 @@ import numpy as np
 
 from hdmpjax.envs.ur3_cplayback import playback
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training.reach import DEMOS
-
-
-def path_length(points: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(points, axis=0), axis=-1).sum())
 
 
 def replay(env: UR3PickPlace, reference: np.ndarray, quat: np.ndarray) -> dict:
