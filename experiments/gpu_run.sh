@@ -31,6 +31,7 @@ pack() {  # pack NAME: the run directory runs/NAME without checkpoints, and its 
 }
 train() {  # train NAME SECONDS MARGIN --set ...: one experiment under its budget, then pack it
   local name=$1 seconds=$2 margin=$3; shift 3
+  rm -rf "runs/$name"  # a warm machine keeps the last call's runs/, already packed
   timeout $((seconds + margin)) python3 experiments/train.py "$name" --out "runs/$name" \
     "$@" --set train.time_limit_s="$seconds" > "$OUT/$name.log" 2>&1
   local rc=$?; pack "$name"; return $rc

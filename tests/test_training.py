@@ -165,6 +165,17 @@ def test_progress_is_a_bar_on_a_terminal_and_plain_lines_in_a_log():
     assert "\r" not in log.getvalue() and "success=0.5" in lines[0]
 
 
+def test_the_chunk_is_compiled_before_its_time_is_taken():
+    """The time budget extrapolates chunk times, so the compile is done (and timed) apart: the
+    jitted chunk comes back as an XLA executable that gives the same result."""
+    chunk = jax.jit(lambda w: w * 2.0 + 1.0)
+    executable, seconds = runner.compiled(chunk, np.ones(3, np.float32))
+    assert not hasattr(executable, "lower") and seconds > 0.0
+    np.testing.assert_allclose(executable(np.ones(3, np.float32)), 3.0)
+    plain, _ = runner.compiled(len, [1, 2])
+    assert plain is len  # a function that is not jitted is used as it is
+
+
 def test_time_limit_skips_a_chunk_that_would_end_past_it(tmp_path, capsys, monkeypatch):
     """The budget counts from before pre-training and a chunk is not started when, by the last
     chunk's time, it would end late: on a clock where pre-training takes 1 s and each chunk 2 s,

@@ -100,6 +100,8 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
         log.drop_after(name, done)  # rows of a chunk logged but not checkpointed are redone
     best = Best(out / "checkpoints", name)
     progress = Progress(cfg.train.iterations, name)
+    chunk, compile_s = compiled(chunk, states)
+    print(f"[{name}] training chunk compiled in {compile_s:.0f} s", flush=True)
     last_chunk_s = 0.0
     while done < cfg.train.num_chunks * cfg.train.iterations_per_chunk:
         if over_budget(cfg.train.time_limit_s, time.time() - started, last_chunk_s):
@@ -121,9 +123,20 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
     return states, pre_losses, pre_positions
 
 
+def compiled(fn, *args):
+    """``fn`` compiled ahead of time for ``args`` when it is a ``jax.jit`` function (else as it
+    is), and the seconds that took: the chunk times that ``over_budget`` extrapolates are then
+    runs alone, not a compile (session 8: a first 10-iteration chunk of 113 s, ~70 s of it
+    compile, stopped ``improve`` at iteration 10, before its actors had moved)."""
+    t0 = time.time()
+    if hasattr(fn, "lower"):
+        fn = fn.lower(*args).compile()
+    return fn, time.time() - t0
+
+
 def over_budget(limit_s: float, elapsed_s: float, next_chunk_s: float) -> bool:
-    """Whether a chunk lasting ``next_chunk_s`` (the last one's time; the first includes its
-    compile, so the estimate errs long) would end past ``limit_s`` (0: no limit)."""
+    """Whether a chunk lasting ``next_chunk_s`` (the last one's time, compile excluded) would
+    end past ``limit_s`` (0: no limit)."""
     return bool(limit_s) and elapsed_s + next_chunk_s > limit_s
 
 
