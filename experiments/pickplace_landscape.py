@@ -1,0 +1,145 @@
+"""``python experiments/pickplace_landscape.py``: what eq. 7 pays for a shorter case-1 path.
+
+The case-1 demo is cut into its five options (grasp, lifted, before the shelf, release,
+destination) and replayed as DMPs with the demo's own forcing terms (eq. 4 targets, no networks),
+with two of the goals that the meta-controller picks moved along the shortcut:
+
+* ``lift`` (alpha): the lifted point moves the fraction alpha of the way to the before-shelf
+  point in x-y, so the lift and the transfer become one diagonal;
+* ``front`` (beta): the before-shelf point moves the fraction beta of the way to the release point
+  in x, so the arm stops backing off from the shelf's opening (x 0.24) before going in.
+
+For each (alpha, beta): the TCP path length, eq. 7's return term by term (kinematic, the object
+counted as held, as ``physics=False``), and the same reference played through the UR3's IK and
+servos in C MuJoCo with the cylinder (``ur3_cplayback.playback``): placed within 2 cm upright.
+So it answers whether shorter paths that still place the object exist, and how much of eq. 7's
+return they are worth: the pull that the meta-critic has to resolve. Writes ``--out`` (JSON).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hdmpjax.dmp import transformation
+from hdmpjax.dmp.transformation import DMPState
+from hdmpjax.envs.ur3_cplayback import playback
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace, make_action
+from hdmpjax.rl.pretrain import option_targets
+from hdmpjax.tasks.ur3_plant import vector_to_quat
+from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config
+from hdmpjax.training.viapoint import DMPConfig
+
+LIFTED, FRONT, RELEASE = 1, 2, 3  # option indices of the goals that move
+
+
+def moved_goals(goals: np.ndarray, alpha: float, beta: float) -> np.ndarray:
+    """The demo's (K, 7) option goals with the lifted and before-shelf points moved."""
+    goals = np.array(goals, np.float32)
+    goals[LIFTED, :2] += alpha * (goals[FRONT, :2] - goals[LIFTED, :2])
+    goals[FRONT, 0] += beta * (goals[RELEASE, 0] - goals[FRONT, 0])
+    return goals
+
+
+def replay(cfg: PickPlaceConfig, demo: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, dict]:
+    """(T + 1, 7) DMP positions through the options with the demo's forcing terms and ``goals``,
+    and eq. 7's terms summed over the episode (velocity carried across option boundaries)."""
+    system, task = cfg.dmp.system(), cfg.task
+    targets = option_targets(system, demo, task.dt, task.segment_ends, cfg.dmp.min_amplitude)
+    ends = np.array(task.segment_ends)
+    t_all = np.arange(task.num_steps)
+    k_all = np.searchsorted(ends, t_all, side="right")
+    starts = np.concatenate([[0], ends[:-1]])
+    points = task.points(demo)
+    goals = jnp.asarray(goals)
+
+    def body(carry, row):
+        x, xd, x_start = carry
+        t, k, n, span, f = row
+        x_start = jnp.where(n == 0, x, x_start)
+        tau = span * task.dt
+        s = jnp.exp(-system.alpha * n * task.dt / tau)
+        nxt = transformation.step(
+            system,
+            x_start,
+            goals[k],
+            tau,
+            targets.scaled[k],
+            DMPState(x, tau * xd, s),
+            f,
+            task.dt,
+            targets.spans[k],
+        )
+        x_next, xd_next = nxt.x, nxt.v / tau
+        terms = task.reward_terms(points, t + 1, x_next, xd_next, {})
+        return (x_next, xd_next, x_start), (x_next, terms)
+
+    rows = (t_all, k_all, t_all - starts[k_all], (ends - starts)[k_all], targets.sub_targets)
+    x0 = jnp.asarray(demo[0], jnp.float32)
+    _, (xs, terms) = jax.lax.scan(body, (x0, jnp.zeros_like(x0), x0), rows)
+    positions = np.concatenate([demo[:1], np.asarray(xs)])
+    return positions, {k: float(jnp.sum(v)) for k, v in terms.items()}
+
+
+def placed(env: UR3PickPlace, positions: np.ndarray) -> dict:
+    """The (T + 1, 7) reference through the arm's IK and servos with the cylinder, C MuJoCo."""
+    ref = jnp.asarray(positions[1:])
+    actions = jax.vmap(lambda r: make_action(r[:3], vector_to_quat(r[3:6]), r[6]))(ref)
+    r = playback(env, np.asarray(actions))
+    dist = float(np.linalg.norm(r["object_pos"][-1] - np.asarray(env.config.place_target)))
+    upright = float(r["object_upright"][-1])
+    ok = dist < env.config.place_tol and upright > env.config.upright_cos and not r["nonfinite"]
+    tcp = np.concatenate([positions[:1, :3], r["tcp"]])
+    return {
+        "placed": bool(ok),
+        "object_to_target_m": dist,
+        "object_upright": upright,
+        "tracked_path_m": float(np.linalg.norm(np.diff(tcp, axis=0), axis=-1).sum()),
+        "tracking_error_max_m": float(r["tcp_err"].max()),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--alphas", type=float, nargs="+", default=[0.0, 0.25, 0.5, 0.75])
+    parser.add_argument("--betas", type=float, nargs="+", default=[0.0, 0.3, 0.6])
+    parser.add_argument(
+        "--formulation", default="unscaled", help="DMP formulation (eq. 1 or a variant)"
+    )
+    parser.add_argument("--no-physics", action="store_true", help="skip the C MuJoCo check")
+    parser.add_argument("--out", type=Path, default=Path("runs/pickplace_landscape.json"))
+    args = parser.parse_args(argv)
+    cfg = PickPlaceConfig(physics=False, dmp=DMPConfig(formulation=args.formulation))
+    demo = demonstration(cfg)
+    goals = np.asarray(demo[np.array(cfg.task.segment_ends)])
+    env = None if args.no_physics else UR3PickPlace(env_config(cfg))
+    demo_path = float(np.linalg.norm(np.diff(demo[:, :3], axis=0), axis=-1).sum())
+    rows = []
+    print(f"demo path {demo_path:.3f} m")
+    for alpha, beta in itertools.product(args.alphas, args.betas):
+        positions, terms = replay(cfg, demo, moved_goals(goals, alpha, beta))
+        path = float(np.linalg.norm(np.diff(positions[:, :3], axis=0), axis=-1).sum())
+        row = {"alpha": alpha, "beta": beta, "path_m": path, "return": sum(terms.values())}
+        row |= {"terms": terms} | ({} if env is None else placed(env, positions))
+        rows.append(row)
+        shown = ", ".join(f"{k} {v:+.4f}" for k, v in terms.items())
+        check = (
+            "" if env is None else f" placed={row['placed']} ({row['object_to_target_m']:.3f} m)"
+        )
+        print(
+            f"alpha {alpha:.2f} beta {beta:.2f}: path {path:.3f} m, return "
+            f"{row['return']:+.4f} ({shown}){check}",
+            flush=True,
+        )
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"demo_path_m": demo_path, "rows": rows}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
