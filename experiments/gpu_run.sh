@@ -14,17 +14,20 @@ python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.d
 # Each training part gets train.time_limit_s (counted from pre-training, compile included) and a
 # part timeout a margin longer, for the final evaluation and figures (PP_MARGIN: 5 x 32
 # episodes of 1350 steps, twice, with their compile; REACH_MARGIN: 400-step episodes). Session
-# 7 (H100): pickplace 5 x 256 episodes: init ~90 s, first 5-iteration chunk 137 s, then 16 s
-# per iteration; improve 5 x 128: 4.2 s/iteration; generalize trains its 4 targets x 5 seeds
-# as one batch. A device call is at most 600 s, the wheel install ~15 s of it.
+# 7-8 (H100): pickplace 5 x 256 episodes: pre-training ~110 s, first 5-iteration chunk 137-170 s
+# with its compile, then 16 s per iteration; improve 5 x 128: 4.2 s/iteration, pre-training and
+# compile ~130 s; generalize (4 targets x 5 seeds x 64, one batch) 4.2 s/iteration. The chunk
+# is now compiled before the budget times it, and actors start at train.actor_delay (pickplace
+# 5, improve 10): a budget must pass it by several chunks. A device call is at most 600 s, the
+# wheel install ~15 s of it.
 PP_MARGIN=${PP_MARGIN:-160}
 REACH_MARGIN=${REACH_MARGIN:-100}
 PP_TIME=${PP_TIME:-400}
-PP_SET=${PP_SET:-"--set seeds=5 --set train.num_envs=256 --set train.iterations=30 --set max_contact_points=16"}
+PP_SET=${PP_SET:-"--set seeds=5 --set train.num_envs=128 --set train.iterations=30 --set max_contact_points=16"}
 IMPROVE_TIME=${IMPROVE_TIME:-330}
 IMPROVE_SET=${IMPROVE_SET:-"--set train.num_envs=128 --set train.iterations=60"}
 GEN_TIME=${GEN_TIME:-330}
-GEN_SET=${GEN_SET:-"--set train.num_envs=128 --set train.iterations=40"}
+GEN_SET=${GEN_SET:-"--set train.num_envs=64 --set train.iterations=40"}
 pack() {  # pack NAME: the run directory runs/NAME without checkpoints, and its log
   tar czf "$OUT/$1.tar.gz" --exclude=checkpoints "runs/$1" "$OUT/$1.log" 2>/dev/null
   rm -f "$OUT/$1.log"
