@@ -11,9 +11,9 @@ with two of the goals that the meta-controller picks moved along the shortcut:
 
 For each (alpha, beta): the TCP path length, eq. 7's return term by term (kinematic, the object
 counted as held, as ``physics=False``), and the same reference played through the UR3's IK and
-servos in C MuJoCo with the cylinder (``ur3_cplayback.playback``): placed within 2 cm upright.
-So it answers whether shorter paths that still place the object exist, and how much of eq. 7's
-return they are worth: the pull that the meta-critic has to resolve. Writes ``--out`` (JSON).
+servos in C MuJoCo with the cylinder (``ur3_cplayback.place_reference``): placed within 2 cm
+upright. So it answers whether shorter paths that still place the object exist, and how much
+of eq. 7's return they are worth: the pull that the meta-critic has to resolve. Writes ``--out``.
 """
 
 from __future__ import annotations
@@ -29,10 +29,9 @@ import numpy as np
 
 from hdmpjax.dmp import transformation
 from hdmpjax.dmp.transformation import DMPState
-from hdmpjax.envs.ur3_cplayback import playback
-from hdmpjax.envs.ur3_pickplace import UR3PickPlace, make_action
+from hdmpjax.envs.ur3_cplayback import place_reference
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 from hdmpjax.rl.pretrain import option_targets
-from hdmpjax.tasks.ur3_plant import vector_to_quat
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config
 from hdmpjax.training.viapoint import DMPConfig
 
@@ -87,24 +86,6 @@ def replay(cfg: PickPlaceConfig, demo: np.ndarray, goals: np.ndarray) -> tuple[n
     return positions, {k: float(jnp.sum(v)) for k, v in terms.items()}
 
 
-def placed(env: UR3PickPlace, positions: np.ndarray) -> dict:
-    """The (T + 1, 7) reference through the arm's IK and servos with the cylinder, C MuJoCo."""
-    ref = jnp.asarray(positions[1:])
-    actions = jax.vmap(lambda r: make_action(r[:3], vector_to_quat(r[3:6]), r[6]))(ref)
-    r = playback(env, np.asarray(actions))
-    dist = float(np.linalg.norm(r["object_pos"][-1] - np.asarray(env.config.place_target)))
-    upright = float(r["object_upright"][-1])
-    ok = dist < env.config.place_tol and upright > env.config.upright_cos and not r["nonfinite"]
-    tcp = np.concatenate([positions[:1, :3], r["tcp"]])
-    return {
-        "placed": bool(ok),
-        "object_to_target_m": dist,
-        "object_upright": upright,
-        "tracked_path_m": float(np.linalg.norm(np.diff(tcp, axis=0), axis=-1).sum()),
-        "tracking_error_max_m": float(r["tcp_err"].max()),
-    }
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--alphas", type=float, nargs="+", default=[0.0, 0.25, 0.5, 0.75])
@@ -126,7 +107,7 @@ def main(argv: list[str] | None = None) -> None:
         positions, terms = replay(cfg, demo, moved_goals(goals, alpha, beta))
         path = float(np.linalg.norm(np.diff(positions[:, :3], axis=0), axis=-1).sum())
         row = {"alpha": alpha, "beta": beta, "path_m": path, "return": sum(terms.values())}
-        row |= {"terms": terms} | ({} if env is None else placed(env, positions))
+        row |= {"terms": terms} | ({} if env is None else place_reference(env, positions))
         rows.append(row)
         shown = ", ".join(f"{k} {v:+.4f}" for k, v in terms.items())
         check = (

@@ -4,6 +4,9 @@ Apart from ``test_pickplace.py`` so that xdist's ``loadfile`` does not put it be
 file's long MJX run.
 """
 
+import sys
+from pathlib import Path
+
 import numpy as np
 from test_pickplace import CPU
 
@@ -19,3 +22,14 @@ def test_kinematic_pickplace_measures_the_path_but_not_success(tmp_path):
     assert np.isnan(summary["success_rate"]) and summary["reward_terms"]["hold"] == 0.0
     assert summary["tracking_error_max_m"] == 0.0  # measured = the DMP's own output
     assert abs(summary["learned_path_length_m"] / summary["demo_path_length_m"] - 1) < 0.1
+    # The same run's references on physics (experiments/replay_pickplace.py): the arm tracks
+    # them and both (one iteration apart) place the cylinder.
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    from replay_pickplace import replay_run
+
+    report = replay_run(tmp_path)
+    assert len(report["seeds"]) == cfg.seeds
+    for row in report["seeds"]:
+        for r in (row["pretrained"], row["learned"]):
+            assert r["tracking_error_max_m"] < 0.02  # measured 11 mm (a 20k-step fit)
+            assert r["placed"] and r["object_to_target_m"] < 0.01  # measured 3.1 / 3.4 mm

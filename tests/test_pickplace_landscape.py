@@ -15,6 +15,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
 import pickplace_landscape as landscape  # noqa: E402
 
+from hdmpjax.envs.ur3_cplayback import place_reference  # noqa: E402
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace  # noqa: E402
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config  # noqa: E402
 from hdmpjax.training.viapoint import DMPConfig  # noqa: E402
@@ -53,7 +54,7 @@ def test_a_shorter_path_still_places_the_cylinder_in_c_mujoco():
     front of the shelf's opening; at 45 % the arm meets the side wall, 3-4 cm off its reference)."""
     cfg, demo, goals = _case("paper")
     positions, _ = landscape.replay(cfg, demo, landscape.moved_goals(goals, 0.1, 0.3))
-    result = landscape.placed(UR3PickPlace(env_config(cfg)), positions)
+    result = place_reference(UR3PickPlace(env_config(cfg)), positions)
     assert result["placed"] and result["object_to_target_m"] < 0.005  # measured 0.4 mm
     assert result["tracking_error_max_m"] < 2e-3  # measured 0.5 mm
     assert result["tracked_path_m"] < _path(demo) - 0.08  # measured 1.206 vs 1.303 m

@@ -15,7 +15,8 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace, make_action
+from hdmpjax.tasks.ur3_plant import vector_to_quat
 
 
 def playback(
@@ -65,3 +66,25 @@ def playback(
     result = {k: np.asarray(v) for k, v in out.items()}
     result["nonfinite"] = not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
     return result
+
+
+def place_reference(
+    env: UR3PickPlace, reference: np.ndarray, object_pos: np.ndarray | None = None
+) -> dict:
+    """A (T + 1, 7) pose reference (x, y, z, orientation vector, gripper e), its start included,
+    played from the home keyframe with the cylinder at ``object_pos``: whether the object ends
+    placed (within ``place_tol`` of ``place_target``, upright, finite), and the tracked path."""
+    steps = jnp.asarray(reference[1:])
+    actions = jax.vmap(lambda r: make_action(r[:3], vector_to_quat(r[3:6]), r[6]))(steps)
+    r = playback(env, np.asarray(actions), object_pos)
+    cfg = env.config
+    dist = float(np.linalg.norm(r["object_pos"][-1] - np.asarray(cfg.place_target)))
+    upright = float(r["object_upright"][-1])
+    tcp = np.concatenate([np.asarray(reference[:1, :3]), r["tcp"]])
+    return {
+        "placed": bool(dist < cfg.place_tol and upright > cfg.upright_cos and not r["nonfinite"]),
+        "object_to_target_m": dist,
+        "object_upright": upright,
+        "tracked_path_m": float(np.linalg.norm(np.diff(tcp, axis=0), axis=-1).sum()),
+        "tracking_error_max_m": float(r["tcp_err"].max()),
+    }
