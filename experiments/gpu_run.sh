@@ -2,7 +2,7 @@
 # One device call: install the carried wheels, then run the GPU parts named as arguments, each
 # under its own time limit, writing results under $OUT (run directories as one .tar.gz each,
 # checkpoints left out, since the device tool returns at most 8 files).
-#   parts: physics dmp improve generalize pickplace pickplace_case2 trainbench
+#   parts: physics dmp improve generalize pickplace pickplace_case2 pickplace_shortcut trainbench
 # Budgets: PP_SET / PP_TIME (pickplace), IMPROVE_SET / IMPROVE_TIME, GEN_SET / GEN_TIME,
 # TRAINBENCH_* and PHYS_* override the defaults below.
 set -u
@@ -28,6 +28,10 @@ IMPROVE_TIME=${IMPROVE_TIME:-330}
 IMPROVE_SET=${IMPROVE_SET:-"--set train.num_envs=128 --set train.iterations=60"}
 GEN_TIME=${GEN_TIME:-330}
 GEN_SET=${GEN_SET:-"--set train.num_envs=64 --set train.iterations=40"}
+# pickplace_shortcut: case 1 under the variant that, without physics, learned paths shorter than
+# the demo's that still place the cylinder in C MuJoCo (docs/BENCHMARKS.md, session 8): not eq. 7
+# as written (its speed weight is 100x), reported apart from the pickplace result.
+SHORTCUT_SET=${SHORTCUT_SET:-"--set dmp.formulation=rotated --set meta.prior_weight=1 --set task.speed_weight=1.0"}
 pack() {  # pack NAME: the run directory runs/NAME without checkpoints, and its log
   tar czf "$OUT/$1.tar.gz" --exclude=checkpoints "runs/$1" "$OUT/$1.log" 2>/dev/null
   rm -f "$OUT/$1.log"
@@ -35,7 +39,7 @@ pack() {  # pack NAME: the run directory runs/NAME without checkpoints, and its 
 train() {  # train NAME SECONDS MARGIN --set ...: one experiment under its budget, then pack it
   local name=$1 seconds=$2 margin=$3; shift 3
   rm -rf "runs/$name"  # a warm machine keeps the last call's runs/, already packed
-  timeout $((seconds + margin)) python3 experiments/train.py "$name" --out "runs/$name" \
+  timeout $((seconds + margin)) python3 experiments/train.py "${EXP:-$name}" --out "runs/$name" \
     "$@" --set train.time_limit_s="$seconds" > "$OUT/$name.log" 2>&1
   local rc=$?; pack "$name"; return $rc
 }
@@ -49,6 +53,7 @@ for part in "$@"; do
     improve) train improve "$IMPROVE_TIME" "$REACH_MARGIN" $IMPROVE_SET ;;
     generalize) train generalize "$GEN_TIME" "$REACH_MARGIN" $GEN_SET ;;
     pickplace|pickplace_case2) train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET ;;
+    pickplace_shortcut) EXP=pickplace train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET $SHORTCUT_SET ;;
     trainbench) timeout ${TRAINBENCH_LIMIT:-400} python3 experiments/benchmark.py \
       --out "$OUT/bench_train_gpu.json" --skip-dmp --train-batches ${TRAINBENCH_BATCHES:-64 256 1024} \
       > "$OUT/trainbench.log" 2>&1 ;;
