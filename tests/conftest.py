@@ -21,8 +21,8 @@ LONGEST_FIRST = ("test_pickplace.py", "test_pickplace_case2.py")
 ``--no-loadscope-reorder`` (Makefile), xdist's ``loadfile`` hands one to each worker at the start
 and the short files fill in beside them. Reordered by test count they ran last, side by side:
 a clean-clone ``.ci/run`` took 18 min 55 s that way and 13 min 18 s / 14 min 40 s this way
-(2 cores); 13 min 14 s with session 8's 146 tests (pickplace 504 s and case 2 423 s of it, one
-per worker; ``make test`` prints the 15 slowest)."""
+(2 cores); 13 min 14 s and 14 min 35 s with session 8's 146 tests (pickplace 504-551 s and
+case 2 423-474 s of it, one per worker; ``make test`` prints the 15 slowest)."""
 
 
 def pytest_collection_modifyitems(items):
