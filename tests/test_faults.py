@@ -61,3 +61,24 @@ def test_nonfinite_episodes_are_counted_and_kept_out_of_the_replay_buffers():
         np.isfinite(np.asarray(x)).all() for x in params if jnp.issubdtype(x.dtype, jnp.floating)
     )
     assert np.all(np.isfinite(np.asarray(metrics["explore_goal_dist"])))
+
+
+def test_meta_dims_keeps_the_demo_goals_past_the_first_dims():
+    """``hierarchy.meta_dims=1``: the meta-controller's exploring goals (in its replay buffer)
+    change only their first coordinate; the rest are exactly the demonstration's option goals.
+    With the default (-1, all) the exploration moves every coordinate."""
+    demo = viapoint_line(0).position
+    for dims in (1, -1):
+        cfg = apply_overrides(ViaPointConfig(), [*TINY, f"hierarchy.meta_dims={dims}"])
+        agent, init, chunk, _ = make_run(cfg, demo, True)
+        states, _, _ = init(jax.random.split(jax.random.PRNGKey(3), cfg.seeds))
+        states, _ = chunk(states)
+        filled = int(states.meta_buffer.size[0])
+        goals = np.asarray(states.meta_buffer.data.action)[0, :filled]  # (n, D)
+        options = np.asarray(agent.option_goals)  # (K, D)
+        gap = np.abs(goals[:, None, 1:] - options[None, :, 1:]).sum(-1).min(axis=1)
+        if dims == 1:
+            assert filled > 0 and np.all(gap == 0.0)
+            assert np.abs(goals[:, None, :1] - options[None, :, :1]).min(axis=1).max() > 1e-4
+        else:
+            assert np.all(gap > 1e-4)

@@ -54,6 +54,11 @@ class HierarchyConfig:
     """Weight of the task's (extrinsic) reward of each step in the intrinsic one (0: the
     sub-controller sees only its goal and the speed term; > 0 it also pays, e.g., eq. 5's path
     length, which the shape of its forcing term decides)."""
+    meta_dims: int = -1
+    """How many leading goal dimensions the meta-controller picks (-1: all). The others are the
+    demonstration's option goals: with 3, the pick-and-place meta picks goal positions only, as
+    the paper's does (sec. V-C: "the goal positions ... for grasping, releasing, and the
+    destination"), and the tool orientation and gripper goals stay the demo's."""
 
     @property
     def num_steps(self) -> int:
@@ -98,6 +103,8 @@ class HierarchicalAgent(NamedTuple):
     dt: float
     scaled: Array  # (K, D) bool: option dimensions that take the (g - x0) forcing scale
     fixed_goal: Array  # (D,) goal of the flat agent
+    option_goals: Any = None
+    """(K, D) the demonstration's option goals (the dimensions past ``config.meta_dims``)."""
     spans: Any = None
     """(K, D) the demonstration's ``g - x0`` of each option (the "rotated" DMP formulation)."""
     plant: Any = None
@@ -140,6 +147,9 @@ class HierarchicalAgent(NamedTuple):
             proposal = self.meta.act(state.meta, meta_actor_obs)
             proposal = proposal + explore * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
             proposal = self.meta.bound(proposal)
+            if cfg.meta_dims >= 0:
+                kept = self.option_goals[k, cfg.meta_dims :]
+                proposal = jnp.concatenate([proposal[: cfg.meta_dims], kept])
         else:
             proposal = self.fixed_goal
         starting = n == 0

@@ -98,6 +98,7 @@ def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=None)
         dt=cfg.task.dt,
         scaled=targets.scaled,
         fixed_goal=jnp.asarray(demo[-1], jnp.float32),
+        option_goals=targets.meta_targets,
         spans=targets.spans,
         plant=plant,
     )
