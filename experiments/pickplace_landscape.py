@@ -31,7 +31,9 @@ from hdmpjax.dmp import transformation
 from hdmpjax.dmp.transformation import DMPState
 from hdmpjax.envs.ur3_cplayback import place_reference
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.rl.pretrain import option_targets
+from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config
 from hdmpjax.training.viapoint import DMPConfig
 
@@ -51,10 +53,7 @@ def replay(cfg: PickPlaceConfig, demo: np.ndarray, goals: np.ndarray) -> tuple[n
     and eq. 7's terms summed over the episode (velocity carried across option boundaries)."""
     system, task = cfg.dmp.system(), cfg.task
     targets = option_targets(system, demo, task.dt, task.segment_ends, cfg.dmp.min_amplitude)
-    ends = np.array(task.segment_ends)
-    t_all = np.arange(task.num_steps)
-    k_all = np.searchsorted(ends, t_all, side="right")
-    starts = np.concatenate([[0], ends[:-1]])
+    schedule = HierarchyConfig(segment_ends=task.segment_ends).schedule()
     points = task.points(demo)
     goals = jnp.asarray(goals)
 
@@ -79,7 +78,7 @@ def replay(cfg: PickPlaceConfig, demo: np.ndarray, goals: np.ndarray) -> tuple[n
         terms = task.reward_terms(points, t + 1, x_next, xd_next, {})
         return (x_next, xd_next, x_start), (x_next, terms)
 
-    rows = (t_all, k_all, t_all - starts[k_all], (ends - starts)[k_all], targets.sub_targets)
+    rows = (*schedule, targets.sub_targets)
     x0 = jnp.asarray(demo[0], jnp.float32)
     _, (xs, terms) = jax.lax.scan(body, (x0, jnp.zeros_like(x0), x0), rows)
     positions = np.concatenate([demo[:1], np.asarray(xs)])
@@ -100,12 +99,12 @@ def main(argv: list[str] | None = None) -> None:
     demo = demonstration(cfg)
     goals = np.asarray(demo[np.array(cfg.task.segment_ends)])
     env = None if args.no_physics else UR3PickPlace(env_config(cfg))
-    demo_path = float(np.linalg.norm(np.diff(demo[:, :3], axis=0), axis=-1).sum())
+    demo_path = path_length(demo[:, :3])
     rows = []
     print(f"demo path {demo_path:.3f} m")
     for alpha, beta in itertools.product(args.alphas, args.betas):
         positions, terms = replay(cfg, demo, moved_goals(goals, alpha, beta))
-        path = float(np.linalg.norm(np.diff(positions[:, :3], axis=0), axis=-1).sum())
+        path = path_length(positions[:, :3])
         row = {"alpha": alpha, "beta": beta, "path_m": path, "return": sum(terms.values())}
         row |= {"terms": terms} | ({} if env is None else place_reference(env, positions))
         rows.append(row)

@@ -17,6 +17,7 @@ import pickplace_landscape as landscape  # noqa: E402
 
 from hdmpjax.envs.ur3_cplayback import place_reference  # noqa: E402
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace  # noqa: E402
+from hdmpjax.tasks.via_point import path_length  # noqa: E402
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config  # noqa: E402
 from hdmpjax.training.viapoint import DMPConfig  # noqa: E402
 
@@ -28,7 +29,7 @@ def _case(formulation: str):
 
 
 def _path(positions: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(positions[:, :3], axis=0), axis=-1).sum())
+    return path_length(positions[:, :3])
 
 
 @pytest.mark.parametrize("formulation", ["unscaled", "paper", "rotated"])

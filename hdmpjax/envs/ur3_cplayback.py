@@ -17,6 +17,7 @@ import numpy as np
 
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace, make_action
 from hdmpjax.tasks.ur3_plant import vector_to_quat
+from hdmpjax.tasks.via_point import path_length
 
 
 def playback(
@@ -85,6 +86,6 @@ def place_reference(
         "placed": bool(dist < cfg.place_tol and upright > cfg.upright_cos and not r["nonfinite"]),
         "object_to_target_m": dist,
         "object_upright": upright,
-        "tracked_path_m": float(np.linalg.norm(np.diff(tcp, axis=0), axis=-1).sum()),
+        "tracked_path_m": path_length(tcp),
         "tracking_error_max_m": float(r["tcp_err"].max()),
     }

@@ -68,6 +68,13 @@ class HierarchyConfig:
     def segment_starts(self) -> tuple[int, ...]:
         return (0, *self.segment_ends[:-1])
 
+    def schedule(self) -> tuple[np.ndarray, ...]:
+        """Per step: (t, option index, step within the option, option length)."""
+        starts, ends = np.array(self.segment_starts), np.array(self.segment_ends)
+        t_all = np.arange(self.num_steps)
+        seg = np.searchsorted(ends, t_all, side="right")
+        return t_all, seg, t_all - starts[seg], (ends - starts)[seg]
+
 
 @struct.dataclass
 class AgentState:
@@ -119,11 +126,7 @@ class HierarchicalAgent(NamedTuple):
 
     def schedule(self) -> tuple[np.ndarray, ...]:
         """Per step: (t, option index, step within the option, option length)."""
-        cfg = self.config
-        starts, ends = np.array(cfg.segment_starts), np.array(cfg.segment_ends)
-        t_all = np.arange(cfg.num_steps)
-        seg = np.searchsorted(ends, t_all, side="right")
-        return t_all, seg, t_all - starts[seg], (ends - starts)[seg]
+        return self.config.schedule()
 
     def start(self, x0: Array, key: Array) -> tuple:
         """The episode's carry at rest at ``x0`` (the plant reset with part of ``key``)."""
