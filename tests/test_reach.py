@@ -53,6 +53,7 @@ def test_rl_shortens_the_poor_demo_and_still_arrives(tmp_path):
     assert learned["path_length_m"][0] < 0.8 * min(demo, pretrained["path_length_m"][0])
     assert learned["final_dist_m"][0] < 0.01
     assert json.loads((tmp_path / "summary.json").read_text())["learned"] == learned
+    assert (summary["iterations"], summary["actor_iterations"]) == (30, 20)  # actor_delay 10
     assert (tmp_path / "trajectories.npz").exists()
 
 

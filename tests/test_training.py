@@ -208,6 +208,20 @@ def test_time_limit_skips_a_chunk_that_would_end_past_it(tmp_path, capsys, monke
     assert not runner.over_budget(0.0, 1e9, 1e9)  # 0: no limit
 
 
+def test_a_summary_says_how_many_iterations_moved_the_actors(capsys):
+    """``iterations`` is what the carry trained (a budget can stop a run early), and
+    ``actor_iterations`` those past ``train.actor_delay``; with none, the run says that its
+    evaluated policy is the pre-trained one."""
+    import types
+
+    states = types.SimpleNamespace(iteration=jax.numpy.array([12, 12]))  # 2 seeds
+    assert runner.trained_iterations(states, 5) == {"iterations": 12, "actor_iterations": 7}
+    assert "never moved" not in capsys.readouterr().out
+    early = types.SimpleNamespace(iteration=jax.numpy.array([10, 10]))
+    assert runner.trained_iterations(early, 10)["actor_iterations"] == 0
+    assert "the evaluated policy is the pre-trained one" in capsys.readouterr().out
+
+
 def test_a_run_stopped_before_its_evaluation_still_plots_its_curves(tmp_path, capsys):
     """A run killed before ``summary.json`` (e.g. by a device call's time limit) keeps its
     metrics: ``plot_run`` draws the learning curves from ``metrics.csv`` alone."""

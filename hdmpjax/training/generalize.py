@@ -25,7 +25,7 @@ from hdmpjax.tasks.reach import ReachTask
 from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.reach import DEMOS, ReachConfig
-from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
+from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
 from hdmpjax.training.viapoint import DMPConfig, make_run
 
 TARGETS = tuple(tuple(float(v) for v in p) for p in ur3_demos.GENERALIZATION_TARGETS)
@@ -104,11 +104,12 @@ def run_generalize(cfg: GeneralizeConfig, out: Path) -> dict:
                 out / "metrics.csv", name, n, cfg.task.success_radius
             ),
         }
-    iterations = int(np.asarray(jax.device_get(states.iteration))[0])
-    summary["iterations"] = iterations
+    summary.update(trained_iterations(states, cfg.train.actor_delay))
     summary["num_envs"] = cfg.train.num_envs
     summary["wall_s"] = time.time() - start
-    summary["episodes_per_s"] = iterations * cfg.train.num_envs * lanes.seeds / summary["wall_s"]
+    summary["episodes_per_s"] = (
+        summary["iterations"] * cfg.train.num_envs * lanes.seeds / summary["wall_s"]
+    )
     np.savez(out / "trajectories.npz", **paths)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

@@ -28,7 +28,13 @@ from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import UR3PosePlant, pose_reference
 from hdmpjax.training import checkpoint
 from hdmpjax.training.logging import CSVLog
-from hdmpjax.training.runner import best_directory, environment, prepare_run_dir, train_chunks
+from hdmpjax.training.runner import (
+    best_directory,
+    environment,
+    prepare_run_dir,
+    train_chunks,
+    trained_iterations,
+)
 from hdmpjax.training.train import TrainConfig
 from hdmpjax.training.viapoint import DMPConfig, ViaPointConfig, make_run
 
@@ -131,7 +137,7 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
     log = CSVLog(out / "metrics.csv")
     states, pre, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, resume, shown)
     train_s = time.time() - start
-    iterations = int(np.asarray(jax.device_get(states.iteration))[0])
+    trained = trained_iterations(states, cfg.train.actor_delay)
     report, first = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
     best = evaluate_best(cfg, out, evaluate, metrics_fn, states)
     pre = jax.device_get(pre)
@@ -145,10 +151,10 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
         "pretrained_path_length_m": np.asarray(pre["pretrained_path_length"]).tolist(),
         "num_envs": cfg.train.num_envs,
         "seeds": cfg.seeds,
-        "iterations": iterations,
+        **trained,
         "train_wall_s": train_s,
         "wall_s": time.time() - start,
-        "train_episodes_per_s": iterations * cfg.train.num_envs * cfg.seeds / train_s,
+        "train_episodes_per_s": trained["iterations"] * cfg.train.num_envs * cfg.seeds / train_s,
     }
     np.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, **first)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -21,7 +21,7 @@ from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
 from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.training.logging import CSVLog
-from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
+from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
 from hdmpjax.training.train import TrainConfig
 from hdmpjax.training.viapoint import DMPConfig, ViaPointConfig, make_run
 
@@ -68,6 +68,8 @@ def run_reach(cfg: ReachConfig, out: Path) -> dict:
     shown = ("goal_dist", "path_length", "eval_return")
     log = CSVLog(out / "metrics.csv")
     states, _, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, False, shown)
+    train_s = time.time() - start
+    trained = trained_iterations(states, cfg.train.actor_delay)
     final = jax.device_get(evaluate(states))
     learned = np.asarray(final.positions)
     goal, dt = demo[-1], cfg.task.dt
@@ -87,11 +89,9 @@ def run_reach(cfg: ReachConfig, out: Path) -> dict:
         "demo": describe(demo[None]),
         "pretrained": describe(pre_positions),
         "learned": describe(learned),
+        **trained,
         "wall_s": time.time() - start,
-        "episodes_per_s": cfg.train.iterations
-        * cfg.train.num_envs
-        * cfg.seeds
-        / (time.time() - start),
+        "episodes_per_s": trained["iterations"] * cfg.train.num_envs * cfg.seeds / train_s,
     }
     np.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, learned=learned)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

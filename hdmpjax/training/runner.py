@@ -123,6 +123,22 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
     return states, pre_losses, pre_positions
 
 
+def trained_iterations(states, actor_delay: int, name: str = "hrl") -> dict:
+    """The iterations a run's carry ``states`` (batched over seeds) has trained, and how many of
+    them updated the actors (those past ``train.actor_delay``). When none did, it says so: the
+    evaluated policy is then the pre-trained one, not an RL result (session 8's ``improve`` run,
+    stopped by its budget at its actor delay, was one)."""
+    done = int(np.asarray(jax.device_get(states.iteration)).reshape(-1)[0])
+    moved = max(0, done - actor_delay)
+    if moved == 0:
+        print(
+            f"[{name}] the actors never moved ({done} iterations, train.actor_delay="
+            f"{actor_delay}): the evaluated policy is the pre-trained one",
+            flush=True,
+        )
+    return {"iterations": done, "actor_iterations": moved}
+
+
 def compiled(fn, *args):
     """``fn`` compiled ahead of time for ``args`` when it is a ``jax.jit`` function (else as it
     is), and the seconds that took: the chunk times that ``over_budget`` extrapolates are then
