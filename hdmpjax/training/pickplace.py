@@ -26,6 +26,7 @@ from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import UR3PosePlant, pose_reference
+from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training import checkpoint
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import (
@@ -145,7 +146,7 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
         "environment": environment(),
         "case": cfg.case,
         **report,
-        "demo_path_length_m": float(np.linalg.norm(np.diff(demo[:, :3], axis=0), axis=-1).sum()),
+        "demo_path_length_m": path_length(demo[:, :3]),
         "best_checkpoint": best,
         "pretrained_success": np.asarray(pre["pretrained_success"]).tolist(),
         "pretrained_path_length_m": np.asarray(pre["pretrained_path_length"]).tolist(),

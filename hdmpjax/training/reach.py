@@ -20,6 +20,7 @@ from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
 from hdmpjax.tasks.ur3_plant import make_plant
+from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
 from hdmpjax.training.train import TrainConfig
@@ -77,9 +78,7 @@ def run_reach(cfg: ReachConfig, out: Path) -> dict:
     def describe(paths):
         paths = np.asarray(paths)
         return {
-            "path_length_m": [
-                float(np.linalg.norm(np.diff(p, axis=0), axis=-1).sum()) for p in paths
-            ],
+            "path_length_m": [path_length(p) for p in paths],
             "time_to_goal_s": [time_to_goal(p, goal, dt, cfg.task.success_radius) for p in paths],
             "final_dist_m": [float(np.linalg.norm(p[-1] - goal)) for p in paths],
         }
