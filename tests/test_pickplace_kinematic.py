@@ -4,6 +4,7 @@ Apart from ``test_pickplace.py`` so that xdist's ``loadfile`` does not put it be
 file's long MJX run.
 """
 
+import json
 import sys
 from pathlib import Path
 
@@ -33,3 +34,16 @@ def test_kinematic_pickplace_measures_the_path_but_not_success(tmp_path):
         for r in (row["pretrained"], row["learned"]):
             assert r["tracking_error_max_m"] < 0.02  # measured 11 mm (a 20k-step fit)
             assert r["placed"] and r["object_to_target_m"] < 0.01  # measured 3.1 / 3.4 mm
+    # The meta-critic check on the same run (experiments/pickplace_critic_check.py): the greedy
+    # goals given back replay the greedy episode, and eq. 7's control term (the path's pull) is
+    # a small part of the true goal gradient next to the grasp term's.
+    from pickplace_critic_check import check_run
+
+    check = json.loads(json.dumps(check_run(tmp_path, cfg)))  # as critic_check.json holds it
+    for row in check["seeds"]:
+        assert row["replay_error"] < 1e-4
+        control = np.linalg.norm(row["term_grad"]["control"], axis=-1)
+        assert np.all(control < 0.05)  # measured 0.004-0.010 return per metre
+        grasp = np.linalg.norm(row["term_grad"]["grasp"][0])
+        assert grasp > 20 * control[0]  # measured 4.8-6.1 against 0.008-0.010
+        assert np.all(np.isfinite(row["critic_grad"]))

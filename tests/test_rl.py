@@ -84,10 +84,16 @@ def test_critic_learns_a_constant_reward_bandit():
     np.testing.assert_allclose(np.asarray(q), 1.0, atol=0.1)
 
 
-def test_actor_moves_up_the_critic_gradient():
-    """Reward = action (one-step): after training, the actor's action has increased."""
-    cfg = DDPGConfig(critic_lr=1e-2, actor_lr=1e-2, twin_critics=False)
+@pytest.mark.parametrize("residual", [False, True])
+def test_actor_moves_up_the_critic_gradient(residual):
+    """Reward = action (one-step): after training, the actor's action has increased, also when
+    the critic sees the action as its deviation from the pre-trained actor's."""
+    cfg = DDPGConfig(critic_lr=1e-2, actor_lr=1e-2, twin_critics=False, residual_critic=residual)
     learner, state, tr = make_learner(cfg)
+    prior = learner.act(state, tr.actor_obs)
+    seen = np.asarray(learner.critic_action(state, tr.actor_obs, prior + 0.25))
+    want = np.full(seen.shape, 0.25) if residual else np.asarray(prior) + 0.25
+    np.testing.assert_allclose(seen, want, atol=1e-6)
     before = float(jnp.mean(learner.act(state, tr.actor_obs)))
     key = jax.random.PRNGKey(4)
     step = jax.jit(learner.update)

@@ -52,6 +52,11 @@ class DDPGConfig:
     """TD3 target-policy smoothing: std of the noise on pi'(o'), relative to the actor's out_std."""
     target_noise_clip: float = 0.5
     """Clip of that noise, relative to out_std."""
+    noise_unit: float = 0.0
+    """> 0: the target noise and its clip are in these action units instead of the actor's
+    out_std. The meta-actor's out_std is the spread of the goals over all options (0.07-0.22 m
+    in pick-and-place), so relative to it the smoothing was 2-4x the centimetre goal
+    exploration and the bootstrap blurred goals over ~4-10 cm (its clip)."""
     prior_weight: float = 0.0
     """Weight of a proximal term ``mean |(pi - pi_0) / out_std|^2`` that keeps the actor near its
     pre-trained policy ``pi_0`` (0: plain DPG). The critic's gradient per step is noisy; without
@@ -61,6 +66,14 @@ class DDPGConfig:
     (Fujimoto & Gu 2021, eq. 3: lambda = alpha / mean|Q|): the pull of the critic then no longer
     grows with the return's scale, which jumps by 10^3 when an episode drops the object, and
     ``prior_weight`` keeps one meaning across tasks."""
+    residual_critic: bool = False
+    """The critic sees the action as its deviation from the pre-trained actor's,
+    ``Q(o, a - pi_0(a_o))`` (standardised like its other inputs, so by the exploration noise):
+    the same function class, re-parametrised. With absolute actions the meta-critic's goal
+    input is standardised by the spread of the goals over all options (tens of cm), so the
+    centimetre-scale exploration around each option's goal is a few hundredths of a unit, and
+    its action gradient came out 10x smaller than the true one and in the wrong direction
+    (``experiments/pickplace_critic_check.py``, docs/BENCHMARKS.md)."""
 
     @property
     def num_critics(self) -> int:
@@ -137,6 +150,13 @@ class DDPG(NamedTuple):
         """Deterministic action ``pi(actor_obs)``, clipped to the bounds if there are any."""
         return self.bound(self.actor.apply(state.actor, actor_obs))
 
+    def critic_action(self, state: DDPGState, actor_obs: Array, action: Array) -> Array:
+        """What the critic sees of ``action``: itself, or with ``residual_critic`` its deviation
+        from the pre-trained actor's output at ``actor_obs``."""
+        if not self.config.residual_critic:
+            return action
+        return action - self.bound(self.actor.apply(state.prior_actor, actor_obs))
+
     def q_values(self, variables: dict, obs: Array, action: Array) -> Array:
         """All critics' values, shape (num_critics, ...): ``variables`` are stacked on axis 0."""
         return jax.vmap(lambda v: self.critic.apply(v, obs, action))(variables)
@@ -152,15 +172,19 @@ class DDPG(NamedTuple):
         cfg = self.config
         actor_opt, critic_opt = self._optimisers()
         next_action = self.actor.apply(state.target_actor, batch.next_actor_obs)
-        noise_std = jnp.broadcast_to(state.actor["constants"]["out_std"], next_action.shape)
+        unit = state.actor["constants"]["out_std"] if cfg.noise_unit <= 0 else cfg.noise_unit
+        noise_std = jnp.broadcast_to(unit, next_action.shape)
         smooth = cfg.target_noise * jax.random.normal(key, next_action.shape)
         smooth = jnp.clip(smooth, -cfg.target_noise_clip, cfg.target_noise_clip) * noise_std
         next_action = self.bound(next_action + smooth)
+        next_action = self.critic_action(state, batch.next_actor_obs, next_action)
         next_q = jnp.min(self.q_values(state.target_critic, batch.next_obs, next_action), axis=0)
         target = jax.lax.stop_gradient(batch.reward + batch.discount * next_q)
 
+        action = self.critic_action(state, batch.actor_obs, batch.action)
+
         def critic_loss(params):
-            qs = self.q_values({**state.critic, "params": params}, batch.obs, batch.action)
+            qs = self.q_values({**state.critic, "params": params}, batch.obs, action)
             return jnp.mean(jnp.sum((qs - target[None]) ** 2, axis=0)), qs[0]
 
         (c_loss, q), c_grads = jax.value_and_grad(critic_loss, has_aux=True)(state.critic["params"])
@@ -170,10 +194,11 @@ class DDPG(NamedTuple):
         prior = self.actor.apply(state.prior_actor, batch.actor_obs)
         lead = (1,) * (prior.ndim - 1)
         out_std = state.actor["constants"]["out_std"].reshape(*lead, -1)
+        offset = self.bound(prior) if cfg.residual_critic else 0.0
 
         def actor_loss(params):
             raw = self.actor.apply({**state.actor, "params": params}, batch.actor_obs)
-            q_batch = self.q_value(critic, batch.obs, self.bound(raw))
+            q_batch = self.q_value(critic, batch.obs, self.bound(raw) - offset)
             q = jnp.mean(q_batch)
             if cfg.normalize_q:
                 q = q / jax.lax.stop_gradient(jnp.mean(jnp.abs(q_batch)) + 1e-6)

@@ -135,8 +135,8 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         )
         episodes, pretrained = rollouts(probe, key_roll, 1.0, key_greedy)
         sub_tr, meta_tr = flat(episodes.sub), flat(episodes.meta)
-        sub_critic = init_critics(key_sub, agent.sub, sub_tr)
-        meta_critic = init_critics(key_meta, agent.meta, meta_tr)
+        sub_critic = init_critics(key_sub, agent.sub, probe.sub, sub_tr)
+        meta_critic = init_critics(key_meta, agent.meta, probe.meta, meta_tr)
         state = AgentState(
             sub=agent.sub.init(sub_actor, sub_critic), meta=agent.meta.init(meta_actor, meta_critic)
         )
@@ -150,9 +150,10 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         )
         return ts, pretrained
 
-    def init_critics(key, learner, transitions):
+    def init_critics(key, learner, learner_state, transitions):
         keys = jax.random.split(key, learner.config.num_critics)
-        make = lambda k: init_critic(k, learner.critic, transitions.obs, transitions.action)  # noqa: E731
+        action = learner.critic_action(learner_state, transitions.actor_obs, transitions.action)
+        make = lambda k: init_critic(k, learner.critic, transitions.obs, action)  # noqa: E731
         return jax.vmap(make)(keys)
 
     def learn(learner, learner_state, buffer, key, num_updates, update_actor):

@@ -1,0 +1,158 @@
+"""``python experiments/pickplace_critic_check.py RUN``: does the meta-critic see eq. 7's path pull?
+
+The meta-actor follows the meta-critic's action gradient ``dQ(s_k, g)/dg`` (deterministic policy
+gradient, Silver et al. 2014). For a trained ``pickplace`` run without physics (``--set
+physics=False``: the DMP's output is the pose, so an episode is a deterministic function of the
+goals) this compares, at every option ``k`` and goal coordinate ``i`` that the meta-controller
+picks, that gradient with the true one: the central difference of the greedy episode's discounted
+return-to-go
+
+    G_k(g) = sum_{j >= k} gamma^(j - k) R_j,   dG_k/dg_ki ~ (G_k(g + h e_ki) - G_k(g - h e_ki)) / 2h
+
+where every other goal stays the greedy policy's and the sub-actor acts greedily (``replay_error``:
+the greedy goals given back give the greedy return-to-go). The true
+gradient is also split by eq. 7's terms (the control term is the path's pull). Also reported:
+the critic's value error ``Q(s_k, g_k) - G_k``. Writes ``RUN/critic_check.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+OPTIONS = ("grasp", "lifted", "before shelf", "release", "destination")
+
+
+def forced_goals(agent):
+    """``episode(state, reward_fn, x0, goals)``: the greedy episode with the option goals given."""
+    forced = agent._replace(config=dataclasses.replace(agent.config, meta_dims=0))
+
+    def episode(state, reward_fn, x0, goals):
+        key = jax.random.PRNGKey(0)  # unused without exploration or a plant
+        return forced._replace(option_goals=goals).episode(state, reward_fn, x0, key, 0.0)
+
+    return episode
+
+
+def returns_to_go(rewards: jnp.ndarray, gamma: float) -> jnp.ndarray:
+    """(K,) ``G_k = sum_{j >= k} gamma^(j - k) R_j`` of (K,) option returns."""
+    return jax.lax.scan(lambda g, r: (r + gamma * g, r + gamma * g), 0.0, rewards, reverse=True)[1]
+
+
+def check_seed(agent, reward_fn, x0, state, step: float) -> dict:
+    """Critic and true goal gradients of one seed's greedy policy (see the module docstring)."""
+    episode = forced_goals(agent)
+    gamma = agent.meta.config.gamma
+    greedy = agent.episode(state, reward_fn, x0, jax.random.PRNGKey(0), 0.0)
+    goals, obs = greedy.goals, greedy.meta.obs
+    dims = agent.config.meta_dims if agent.config.meta_dims >= 0 else goals.shape[1]
+    num_options, dim = goals.shape
+    basis = jnp.eye(num_options * dim).reshape(num_options, dim, num_options, dim)[:, :dims]
+    moved = jnp.concatenate(
+        [goals[None, None] + step * basis, goals[None, None] - step * basis]
+    ).reshape(-1, *goals.shape)
+    runs = jax.vmap(lambda g: episode(state, reward_fn, x0, g))(moved)
+    to_go = jax.vmap(lambda r: returns_to_go(r, gamma))(runs.meta.reward)
+    to_go = to_go.reshape(2, num_options, dims, num_options)
+    k = np.arange(num_options)
+    true_grad = (to_go[0, k, :, k] - to_go[1, k, :, k]) / (2 * step)  # (K, dims)
+    split = {name: v.reshape(2, num_options, dims) for name, v in runs.reward_terms.items()}
+    terms = {name: (v[0] - v[1]) / (2 * step) for name, v in split.items()}
+
+    def q(g, o, actor_o):
+        return agent.meta.q_value(
+            state.meta.critic, o, agent.meta.critic_action(state.meta, actor_o, g)
+        )
+
+    actor_obs = greedy.meta.actor_obs
+    critic_grad = jax.vmap(jax.grad(q))(goals, obs, actor_obs)[:, :dims]
+    value = jax.vmap(q)(goals, obs, actor_obs)
+    actual = returns_to_go(greedy.meta.reward, gamma)
+    replayed = returns_to_go(episode(state, reward_fn, x0, goals).meta.reward, gamma)
+    return jax.device_get(
+        {
+            "true_grad": true_grad,
+            "critic_grad": critic_grad,
+            "term_grad": terms,
+            "q": value,
+            "return_to_go": actual,
+            "replay_error": jnp.max(jnp.abs(replayed - actual)),
+            "goals": goals[:, :dims],
+        }
+    )
+
+
+def check_run(run: Path, cfg, step: float = 0.005, which: str = "latest") -> dict:
+    """Per seed of the pickplace run ``run`` (trained with ``cfg``): ``check_seed``'s arrays."""
+    from hdmpjax.training.pickplace import demonstration, make_pickplace, restore_run
+
+    if cfg.physics:
+        raise ValueError(
+            "the check needs a run trained with physics=False (deterministic episodes)"
+        )
+    demo = demonstration(cfg)
+    agent = make_pickplace(cfg, demo)[0]
+    _, _, states = restore_run(run, cfg, which)
+    points = cfg.task.points(demo)
+    reward_fn = lambda t, x, xd, info: cfg.task.reward_terms(points, t, x, xd, info)  # noqa: E731
+    x0 = jnp.asarray(demo[0], jnp.float32)
+    check = jax.jit(lambda s: check_seed(agent, reward_fn, x0, s, step))
+    report = {"step_m": step, "checkpoint": which, "seeds": []}
+    for seed in range(cfg.seeds):
+        state = jax.tree_util.tree_map(lambda a, i=seed: a[i], states.agent)
+        report["seeds"].append(
+            jax.tree_util.tree_map(lambda a: np.asarray(a).tolist(), check(state))
+        )
+    (run / "critic_check.json").write_text(json.dumps(report, indent=1))
+    return report
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path, help="a pickplace run trained with physics=False")
+    parser.add_argument("--step", type=float, default=0.005, help="finite-difference step [m]")
+    parser.add_argument("--checkpoint", choices=("latest", "best"), default="latest")
+    args = parser.parse_args(argv)
+    if not (args.run / "run.json").exists():
+        sys.exit(f"error: {args.run} is not a run directory: it has no run.json")
+    saved = json.loads((args.run / "run.json").read_text())
+    sys.path.insert(0, str(HERE))
+    from train import RUNNERS, load_experiment
+
+    from hdmpjax.overrides import apply_overrides
+
+    if RUNNERS.get(saved["experiment"]) != "run_pickplace":
+        sys.exit(f"error: {saved['experiment']!r} is not a pickplace experiment")
+    cfg = apply_overrides(load_experiment(saved["experiment"]).config(), saved["overrides"])
+    try:
+        report = check_run(args.run, cfg, args.step, args.checkpoint)
+    except ValueError as err:
+        sys.exit(f"error: {err}")
+    for seed, row in enumerate(report["seeds"]):
+        true, critic = np.array(row["true_grad"]), np.array(row["critic_grad"])
+        control = np.array(row["term_grad"]["control"])
+        print(
+            f"seed {seed}: |grad| of G_k over the picked goal [return per m] (replay error "
+            f"{row['replay_error']:.1e})"
+        )
+        names = OPTIONS if len(true) == len(OPTIONS) else [f"option {k}" for k in range(len(true))]
+        for k, name in enumerate(names):
+            print(
+                f"  {name:13s} true {np.linalg.norm(true[k]):8.4f}  control term "
+                f"{np.linalg.norm(control[k]):8.4f}  critic {np.linalg.norm(critic[k]):8.4f}  "
+                f"|critic - true| {np.linalg.norm(critic[k] - true[k]):8.4f}  "
+                f"Q - G {row['q'][k] - row['return_to_go'][k]:+.4f}"
+            )
+    print(f"wrote {args.run / 'critic_check.json'}")
+
+
+if __name__ == "__main__":
+    main()
