@@ -55,8 +55,8 @@ class DDPGConfig:
     noise_unit: float = 0.0
     """> 0: the target noise and its clip are in these action units instead of the actor's
     out_std. The meta-actor's out_std is the spread of the goals over all options (0.07-0.22 m
-    in pick-and-place), so relative to it the smoothing was 2-4x the centimetre goal
-    exploration and the bootstrap blurred goals over ~4-10 cm (its clip)."""
+    in pick-and-place), so relative to it the smoothing is 2-4x the centimetre goal exploration
+    and the bootstrap blurs goals over ~4-10 cm (its clip)."""
     prior_weight: float = 0.0
     """Weight of a proximal term ``mean |(pi - pi_0) / out_std|^2`` that keeps the actor near its
     pre-trained policy ``pi_0`` (0: plain DPG). The critic's gradient per step is noisy; without
@@ -72,8 +72,10 @@ class DDPGConfig:
     the same function class, re-parametrised. With absolute actions the meta-critic's goal
     input is standardised by the spread of the goals over all options (tens of cm), so the
     centimetre-scale exploration around each option's goal is a few hundredths of a unit, and
-    its action gradient came out 10x smaller than the true one and in the wrong direction
-    (``experiments/pickplace_critic_check.py``, docs/BENCHMARKS.md)."""
+    its action gradient came out 10x smaller than the true one and in the wrong direction. With
+    this and ``noise_unit`` (without it the bootstrap leaves the data and diverges) the error fell
+    to 1.6-3.2 return per metre, but the goals then held only under a 20x stronger meta prior
+    (``experiments/pickplace_critic_check.py``; docs/BENCHMARKS.md, session 10). Off by default."""
 
     @property
     def num_critics(self) -> int:
