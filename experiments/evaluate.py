@@ -28,22 +28,17 @@ def main(argv: list[str] | None = None) -> None:
         help="the newest checkpoint or the best by greedy return",
     )
     args = parser.parse_args(argv)
-    record = args.run / "run.json"
-    if not record.exists():
-        sys.exit(f"error: {args.run} is not a run directory: it has no run.json")
-    saved = json.loads(record.read_text())
     sys.path.insert(0, str(HERE))
-    from train import RUNNERS, load_experiment
+    from train import RUNNERS, load_run_config
 
-    from hdmpjax.overrides import apply_overrides
     from hdmpjax.training.pickplace import evaluate_policy, restore_run
 
-    if RUNNERS.get(saved["experiment"]) != "run_pickplace":
+    experiment, cfg = load_run_config(args.run)
+    if RUNNERS.get(experiment) != "run_pickplace":
         sys.exit(
             f"error: eval is implemented for pickplace and pickplace_case2, not "
-            f"{saved['experiment']!r} (its summary.json holds the training run's evaluation)"
+            f"{experiment!r} (its summary.json holds the training run's evaluation)"
         )
-    cfg = apply_overrides(load_experiment(saved["experiment"]).config(), saved["overrides"])
     cfg = dataclasses.replace(cfg, eval_episodes=args.episodes)
     try:
         evaluate, metrics_fn, states = restore_run(args.run, cfg, args.checkpoint)

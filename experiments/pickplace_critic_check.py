@@ -77,17 +77,15 @@ def check_seed(agent, reward_fn, x0, state, step: float) -> dict:
     value = jax.vmap(q)(goals, obs, actor_obs)
     actual = returns_to_go(greedy.meta.reward, gamma)
     replayed = returns_to_go(episode(state, reward_fn, x0, goals).meta.reward, gamma)
-    return jax.device_get(
-        {
-            "true_grad": true_grad,
-            "critic_grad": critic_grad,
-            "term_grad": terms,
-            "q": value,
-            "return_to_go": actual,
-            "replay_error": jnp.max(jnp.abs(replayed - actual)),
-            "goals": goals[:, :dims],
-        }
-    )
+    return {
+        "true_grad": true_grad,
+        "critic_grad": critic_grad,
+        "term_grad": terms,
+        "q": value,
+        "return_to_go": actual,
+        "replay_error": jnp.max(jnp.abs(replayed - actual)),
+        "goals": goals[:, :dims],
+    }
 
 
 def check_run(run: Path, cfg, step: float = 0.005, which: str = "latest") -> dict:
@@ -104,13 +102,11 @@ def check_run(run: Path, cfg, step: float = 0.005, which: str = "latest") -> dic
     points = cfg.task.points(demo)
     reward_fn = lambda t, x, xd, info: cfg.task.reward_terms(points, t, x, xd, info)  # noqa: E731
     x0 = jnp.asarray(demo[0], jnp.float32)
-    check = jax.jit(lambda s: check_seed(agent, reward_fn, x0, s, step))
-    report = {"step_m": step, "checkpoint": which, "seeds": []}
-    for seed in range(cfg.seeds):
-        state = jax.tree_util.tree_map(lambda a, i=seed: a[i], states.agent)
-        report["seeds"].append(
-            jax.tree_util.tree_map(lambda a: np.asarray(a).tolist(), check(state))
-        )
+    check = lambda s: check_seed(agent, reward_fn, x0, s, step)  # noqa: E731
+    checked = jax.device_get(jax.jit(jax.vmap(check))(states.agent))  # leaves (seeds, ...)
+    rows = [jax.tree_util.tree_map(lambda a, i=i: np.asarray(a[i]).tolist(), checked)
+            for i in range(cfg.seeds)]  # fmt: skip
+    report = {"step_m": step, "checkpoint": which, "seeds": rows}
     (run / "critic_check.json").write_text(json.dumps(report, indent=1))
     return report
 
@@ -121,17 +117,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--step", type=float, default=0.005, help="finite-difference step [m]")
     parser.add_argument("--checkpoint", choices=("latest", "best"), default="latest")
     args = parser.parse_args(argv)
-    if not (args.run / "run.json").exists():
-        sys.exit(f"error: {args.run} is not a run directory: it has no run.json")
-    saved = json.loads((args.run / "run.json").read_text())
     sys.path.insert(0, str(HERE))
-    from train import RUNNERS, load_experiment
+    from train import RUNNERS, load_run_config
 
-    from hdmpjax.overrides import apply_overrides
-
-    if RUNNERS.get(saved["experiment"]) != "run_pickplace":
-        sys.exit(f"error: {saved['experiment']!r} is not a pickplace experiment")
-    cfg = apply_overrides(load_experiment(saved["experiment"]).config(), saved["overrides"])
+    experiment, cfg = load_run_config(args.run)
+    if RUNNERS.get(experiment) != "run_pickplace":
+        sys.exit(f"error: {experiment!r} is not a pickplace experiment")
     try:
         report = check_run(args.run, cfg, args.step, args.checkpoint)
     except ValueError as err:

@@ -36,6 +36,19 @@ def load_experiment(name: str):
     return module
 
 
+def load_run_config(run: Path):
+    """``(experiment name, config)`` of the run directory ``run`` from its ``run.json``
+    (experiment and overrides); exits naming the problem when it has none."""
+    from hdmpjax.overrides import apply_overrides
+
+    record = run / "run.json"
+    if not record.exists():
+        sys.exit(f"error: {run} is not a run directory: it has no run.json")
+    saved = json.loads(record.read_text())
+    cfg = apply_overrides(load_experiment(saved["experiment"]).config(), saved["overrides"])
+    return saved["experiment"], cfg
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("exp", nargs="?", help="experiment name: " + ", ".join(sorted(RUNNERS)))

@@ -196,11 +196,11 @@ class DDPG(NamedTuple):
         prior = self.actor.apply(state.prior_actor, batch.actor_obs)
         lead = (1,) * (prior.ndim - 1)
         out_std = state.actor["constants"]["out_std"].reshape(*lead, -1)
-        offset = self.bound(prior) if cfg.residual_critic else 0.0
 
         def actor_loss(params):
             raw = self.actor.apply({**state.actor, "params": params}, batch.actor_obs)
-            q_batch = self.q_value(critic, batch.obs, self.bound(raw) - offset)
+            action = self.critic_action(state, batch.actor_obs, self.bound(raw))
+            q_batch = self.q_value(critic, batch.obs, action)
             q = jnp.mean(q_batch)
             if cfg.normalize_q:
                 q = q / jax.lax.stop_gradient(jnp.mean(jnp.abs(q_batch)) + 1e-6)
