@@ -91,7 +91,8 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
     """
     started = time.time()  # train.time_limit_s counts pre-training and compile too
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
-    states, pre_losses, pre_positions = init(keys)
+    states, pre_losses, pre_positions = jax.block_until_ready(init(keys))
+    print(f"[{name}] pre-trained and initialised in {time.time() - started:.0f} s", flush=True)
     directory = out / "checkpoints" / name
     done = 0
     if resume:
