@@ -100,3 +100,22 @@ def test_replay_plays_a_reference_through_the_arm_and_measures_it():
     assert report["tracking_error_max_m"] < 1e-3 and not report["nonfinite"]
     assert abs(report["tracked_path_m"] - report["reference_path_m"]) < 2e-3
     assert report["reference_path_m"] > 0.05  # the arm moved
+
+
+def test_option_lengths_split_a_path_at_the_option_boundaries():
+    """``experiments/reach_tracking_check.py``: per-option lengths add up to the path length."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    from reach_tracking_check import option_lengths
+
+    from hdmpjax.tasks.via_point import path_length
+
+    x = np.array([0.0, 1.0, 3.0, 6.0, 10.0])  # steps of 1, 2, 3, 4 along x
+    paths = np.stack([x, np.zeros(5), np.zeros(5)], axis=-1)[None]
+    np.testing.assert_allclose(option_lengths(paths, (1, 3, 4)), [[1.0, 5.0, 4.0]])
+    rng = np.random.default_rng(0)
+    walk = np.cumsum(rng.normal(size=(2, 401, 3)), axis=1)
+    lengths = option_lengths(walk, (125, 275, 400))
+    np.testing.assert_allclose(lengths.sum(1), [path_length(w) for w in walk], rtol=1e-6)
