@@ -32,12 +32,12 @@ def _full_demo() -> Demonstration:
     return from_arrays(t, pos, quat, (t > 0.5).astype(float))
 
 
-def _assert_demo_equal(a: Demonstration, b: Demonstration) -> None:
+def _assert_demo_equal(a: Demonstration, b: Demonstration, atol: float = 0.0) -> None:
     for name in ("time", "position", "orientation", "gripper"):
         x, y = getattr(a, name), getattr(b, name)
         assert (x is None) == (y is None), name
         if x is not None:
-            np.testing.assert_array_equal(x, y, err_msg=name)
+            np.testing.assert_allclose(x, y, rtol=0.0, atol=atol, err_msg=name)
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".npz"])
@@ -228,7 +228,9 @@ def test_write_default_demos(tmp_path: Path) -> None:
 
 
 def test_committed_demo_files_load() -> None:
+    """The committed demo files are the generators' output. Not bit for bit: numpy's SIMD sin /
+    cos differ by an ulp between CPUs (AMD EPYC vs the machine that wrote them: 5.6e-17 m)."""
     demos = Path(__file__).resolve().parents[1] / "experiments" / "demos"
-    _assert_demo_equal(load_demo(demos / "viapoint_line.npz"), viapoint_line(0))
-    _assert_demo_equal(load_demo(demos / "poor_detour.npz"), poor_detour(0))
+    _assert_demo_equal(load_demo(demos / "viapoint_line.npz"), viapoint_line(0), atol=1e-12)
+    _assert_demo_equal(load_demo(demos / "poor_detour.npz"), poor_detour(0), atol=1e-12)
     assert load_demo(demos / "example.csv").gripper is not None
