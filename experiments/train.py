@@ -19,6 +19,8 @@ RUNNERS = {
     "generalize": "run_generalize",
     "pickplace": "run_pickplace",
     "pickplace_case2": "run_pickplace",
+    "pickplace_pibb": "run_blackbox",
+    "pickplace_cmaes": "run_blackbox",
 }
 RESUMABLE = ("run_viapoint", "run_pickplace")
 
@@ -67,7 +69,7 @@ def main(argv: list[str] | None = None) -> None:
 
     from hdmpjax.overrides import ConfigError, apply_overrides
     from hdmpjax.robot.reach import UnreachableGoal
-    from hdmpjax.training import generalize, pickplace, reach, runner
+    from hdmpjax.training import blackbox, generalize, pickplace, reach, runner
 
     if args.resume is not None:
         record = args.resume / "run.json"
@@ -98,6 +100,7 @@ def main(argv: list[str] | None = None) -> None:
         record = {"experiment": args.exp, "overrides": args.overrides}
         (out / "run.json").write_text(json.dumps(record))
     modules = {"run_reach": reach, "run_generalize": generalize, "run_pickplace": pickplace}
+    modules["run_blackbox"] = blackbox
     module = modules.get(RUNNERS[args.exp], runner)
     if resume and RUNNERS[args.exp] not in RESUMABLE:
         sys.exit(f"error: --resume is implemented for viapoint and pickplace, not {args.exp}")

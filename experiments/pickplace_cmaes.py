@@ -1,0 +1,23 @@
+"""Experiment ``pickplace_cmaes``: the CMA-ES (evosax 0.3.2) baseline
+of ``pickplace``.
+
+The options' goal positions and RBF forcing weights are searched from the demo's fit, with
+``pickplace``'s env, reward (eq. 7), budget (train.num_envs=512 episodes per iteration,
+30 iterations, 5 seeds) and evaluation (``hdmpjax.training.blackbox``). Without a GPU and
+without ``--set`` overrides ``experiments/train.py`` runs ``CPU_PRESET``: a tiny run that
+shows the pipeline end to end; its numbers mean nothing.
+"""
+
+from hdmpjax.training.blackbox import BlackBoxConfig, PickPlaceBlackBoxConfig
+
+CPU_PRESET = [
+    "seeds=1",
+    "eval_episodes=1",
+    "train.num_envs=2",
+    "train.iterations=1",
+    "train.iterations_per_chunk=1",
+]
+
+
+def config() -> PickPlaceBlackBoxConfig:
+    return PickPlaceBlackBoxConfig(blackbox=BlackBoxConfig(method="cmaes"))

@@ -1,0 +1,225 @@
+"""Black-box baselines of the pick-and-place experiment (paper V-C): PI^BB and CMA-ES.
+
+They search what the HRL's two controllers act on, the options' goal positions and their
+forcing terms' RBF weights (``rl.rbf_options``), from the demo's fit, with the same MJX env,
+reward (eq. 7), episode budget (``train.num_envs`` episodes per iteration, ``train.iterations``
+iterations, ``cfg.seeds`` seeds vmapped) and evaluation (``training.pickplace.evaluate_policy``
+on the same keys) as ``pickplace``. Each iteration runs the population and one greedy lane (the
+mean, no noise) in one vmapped batch, then the update (``rl.blackbox``); the greedy lane's
+metrics are those of the mean the iteration starts from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+from jax import Array
+
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.overrides import ConfigError
+from hdmpjax.rl import rbf_options
+from hdmpjax.rl.blackbox import make_optimizer
+from hdmpjax.tasks.ur3_plant import UR3PosePlant
+from hdmpjax.tasks.via_point import path_length
+from hdmpjax.training.logging import CSVLog
+from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config, evaluate_policy
+from hdmpjax.training.runner import ResumeError, environment, prepare_run_dir, train_chunks
+
+METHODS = ("pibb", "cmaes")
+
+
+@dataclasses.dataclass(frozen=True)
+class BlackBoxConfig:
+    """The search space and the optimiser (``rl.rbf_options``, ``rl.blackbox``)."""
+
+    method: str = "pibb"
+    """'pibb' (reward-weighted averaging, Stulp & Sigaud 2012) or 'cmaes' (evosax)."""
+    num_basis: int = 20
+    """RBFs per option and dim. Max error of theta0's reference to the demo (physics off):
+    10: position 2.5 mm, gripper 0.12; 20: 0.26 mm, gripper 0.007; 30: 0.06 mm."""
+    goal_std: float = 0.01
+    """Exploration std [m] of the goal positions (sigma = 1)."""
+    weight_std: float = 0.1
+    """Exploration std of the weights relative to the RMS of the option's position targets."""
+    eliteness: float = 10.0
+    """PI^BB's h."""
+    decay: float = 0.95
+    """PI^BB's exploration decay per iteration (std; Sigma <- decay^2 Sigma)."""
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ConfigError(f"blackbox.method must be one of {METHODS}, got {self.method!r}")
+        if self.num_basis < 2:
+            raise ConfigError(f"blackbox.num_basis must be >= 2, got {self.num_basis}")
+        for name in ("goal_std", "weight_std", "eliteness", "decay"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"blackbox.{name} must be > 0, got {getattr(self, name)}")
+
+
+@dataclasses.dataclass(frozen=True)
+class PickPlaceBlackBoxConfig(PickPlaceConfig):
+    """``pickplace``'s task, env, seeds and budget, searched by ``blackbox``."""
+
+    blackbox: BlackBoxConfig = BlackBoxConfig()
+
+
+@struct.dataclass
+class SearchState:
+    opt: Any
+    key: Array
+    iteration: Array
+
+
+def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray):
+    """``(opts, optimizer, init, chunk, evaluate, metrics_fn)``: ``init(keys)`` and
+    ``chunk(states)`` over seeds as ``runner.train_chunks`` wants them, ``evaluate(z, keys)``
+    runs the parameters ``z`` (seeds, P) greedily on keys (seeds, n, 2)."""
+    bb = cfg.blackbox
+    opts = rbf_options.fit_options(
+        cfg.dmp.system(), demo, cfg.task.dt, cfg.task.segment_ends, cfg.dmp.min_amplitude,
+        bb.num_basis, bb.goal_std, bb.weight_std,
+    )  # fmt: skip
+    plant = UR3PosePlant(UR3PickPlace(env_config(cfg))) if cfg.physics else None
+    points = cfg.task.points(demo)
+    unmeasured = {"on_shelf": jnp.nan, "finger_closure": jnp.zeros(()), "nonfinite": False}
+    x0 = jnp.asarray(demo[0], jnp.float32)
+    n = cfg.train.num_envs
+    opt = make_optimizer(bb.method, n, opts.theta0.shape[0], bb.eliteness, bb.decay)
+
+    def reward_fn(t, x, xd, info):
+        return cfg.task.reward_terms(points, t, x, xd, info)
+
+    def metrics_fn(episode):
+        info = episode.final_info if cfg.physics else unmeasured
+        outcome = cfg.task.outcome(points, episode.positions, info)
+        in_metres = getattr(cfg.task, "eq7_in_metres", None)  # as training.pickplace reports
+        if in_metres is not None:
+            outcome["return_m"] = in_metres(episode.reward_terms)
+        return outcome
+
+    def rollout(z: Array, key: Array):
+        theta = opts.theta0 + opts.scale * z
+        return rbf_options.episode(opts, theta, x0, key, reward_fn, plant)
+
+    def init_one(key: Array):
+        key, key_opt = jax.random.split(key)
+        state = SearchState(opt=opt.init(key_opt), key=key, iteration=jnp.zeros((), jnp.int32))
+        return state, {}, jnp.zeros(())
+
+    def iteration(st: SearchState, _):
+        key, key_ask, key_roll, key_eval = jax.random.split(st.key, 4)
+        z, opt_state = opt.ask(key_ask, st.opt)
+        lanes = jnp.concatenate([z, opt.mean(opt_state)[None]])
+        keys = jnp.concatenate([jax.random.split(key_roll, n), key_eval[None]])
+        both = jax.vmap(rollout)(lanes, keys)
+        returns = jnp.sum(both.extrinsic, axis=-1)
+        opt_state = opt.tell(z, returns[:-1], opt_state)
+        batch = jax.tree_util.tree_map(lambda x: x[:-1], both)
+        greedy = jax.tree_util.tree_map(lambda x: x[-1], both)
+        finite = jnp.isfinite(returns[:-1]) & jnp.all(
+            jnp.isfinite(batch.positions.reshape(n, -1)), axis=1
+        )
+        explored = jax.vmap(metrics_fn)(batch)
+        explored = jax.tree_util.tree_map(lambda v: jnp.where(finite, v, jnp.nan), explored)
+        metrics = {
+            "nonfinite_episodes": jnp.sum(~finite).astype(jnp.float32),
+            "explore_return": jnp.nanmean(jnp.where(finite, returns[:-1], jnp.nan)),
+            "eval_return": returns[-1],
+            "sigma": opt.sigma(opt_state),
+            **metrics_fn(greedy),
+            **{f"explore_{k}": jnp.nanmean(v) for k, v in explored.items()},
+            **{f"r_{k}": v for k, v in greedy.reward_terms.items()},
+        }
+        return SearchState(opt=opt_state, key=key, iteration=st.iteration + 1), metrics
+
+    per_chunk = cfg.train.iterations_per_chunk
+    init = jax.jit(jax.vmap(init_one))
+    chunk = jax.jit(
+        jax.vmap(lambda s: jax.lax.scan(iteration, s, length=per_chunk)), donate_argnums=0
+    )
+    evaluate = jax.jit(jax.vmap(jax.vmap(rollout, in_axes=(None, 0))))
+    return opts, opt, init, chunk, evaluate, metrics_fn
+
+
+class TimedLog:
+    """``CSVLog`` that adds ``train_wall_s`` (seconds since ``start`` at the end of each
+    iteration, spread evenly over a chunk's iterations) to every row."""
+
+    def __init__(self, log: CSVLog, start: float):
+        self.log, self.start, self.last = log, start, start
+
+    def write(self, agent: str, first_iteration: int, metrics: dict) -> None:
+        seeds, its = np.shape(metrics["eval_return"])
+        now = time.time()
+        wall = self.last - self.start + (now - self.last) * np.arange(1, its + 1) / its
+        self.last = now
+        self.log.write(
+            agent, first_iteration, {**metrics, "train_wall_s": np.tile(wall, (seeds, 1))}
+        )
+
+    def __getattr__(self, name):
+        return getattr(self.log, name)
+
+
+def run_blackbox(cfg: PickPlaceBlackBoxConfig, out: Path, resume: bool = False) -> dict:
+    """Searches, evaluates the final mean and theta0 on the HRL's evaluation episodes; writes
+    ``metrics.csv``, ``summary.json`` and ``trajectories.npz`` into ``out``."""
+    if resume:
+        raise ResumeError("--resume is not implemented for the black-box baselines")
+    prepare_run_dir(cfg, out, False)
+    demo = demonstration(cfg)
+    name = cfg.blackbox.method
+    start = time.time()
+    opts, opt, init, chunk, evaluate, metrics_fn = make_blackbox(cfg, demo)
+    log = TimedLog(CSVLog(out / "metrics.csv"), start)
+    shown = ("success", "path_ratio", "eval_return", "explore_return", "sigma")
+    states, _, _ = train_chunks(cfg, out, name, init, chunk, log, False, shown)
+    train_s = time.time() - start
+    done = int(np.asarray(jax.device_get(states.iteration)).reshape(-1)[0])
+    z = jax.vmap(opt.mean)(states.opt)
+    report, first = evaluate_policy(cfg, evaluate, metrics_fn, z, cfg.seed + 10_000)
+    before, first0 = evaluate_policy(
+        cfg, evaluate, metrics_fn, jnp.zeros_like(z), cfg.seed + 10_000
+    )
+    goals0, _ = opts.unpack(opts.theta0)
+    goals = jax.vmap(lambda zz: opts.unpack(opts.theta0 + opts.scale * zz)[0])(z)
+    moved = np.linalg.norm((np.asarray(goals) - np.asarray(goals0)[None])[..., :3], axis=-1)
+    reproduction = np.linalg.norm(first0["learned_reference"][0, :, :3] - demo[:, :3], axis=-1)
+    episodes = done * cfg.train.num_envs
+    summary = {
+        "environment": environment(),
+        "case": cfg.case,
+        "method": name,
+        **report,
+        **{f"initial_{k}": v for k, v in before.items()},
+        "demo_path_length_m": path_length(demo[:, :3]),
+        "theta0_reference_error_max_m": float(reproduction.max()),
+        "goal_shift_m": moved.tolist(),
+        "final_sigma": np.asarray(jax.device_get(jax.vmap(opt.sigma)(states.opt))).tolist(),
+        "num_parameters": int(opts.theta0.shape[0]),
+        "num_envs": cfg.train.num_envs,
+        "seeds": cfg.seeds,
+        "iterations": done,
+        "episodes_per_seed": episodes,
+        "train_wall_s": train_s,
+        "wall_s": time.time() - start,
+        "train_episodes_per_s": episodes * cfg.seeds / train_s,
+    }
+    np.savez(
+        out / "trajectories.npz",
+        demo=demo,
+        initial=first0["learned"],
+        pretrained=first0["learned"],  # what experiments/plot_pickplace.py draws as the start
+        initial_reference=first0["learned_reference"],
+        **first,
+    )
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

@@ -1,0 +1,126 @@
+"""The black-box baselines of pick-and-place (PI^BB, CMA-ES), without physics (fast, CPU)."""
+
+import csv
+import json
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hdmpjax import cli
+from hdmpjax.overrides import ConfigError, apply_overrides
+from hdmpjax.rl import rbf_options
+from hdmpjax.rl.blackbox import pibb_weights
+from hdmpjax.training.blackbox import PickPlaceBlackBoxConfig, make_blackbox
+from hdmpjax.training.pickplace import demonstration
+
+ROOT = Path(__file__).resolve().parents[1]
+# num_basis=4: theta0 is 1-2 cm off the demo's grasp / release points, so there is return to
+# gain within a few iterations of 16 episodes. With 20 RBFs and no physics theta0 is 0.3 mm from
+# the demo and sits in the cones of eq. 7's point terms: every small step loses return there.
+SEARCH = ["physics=False", "blackbox.num_basis=4", "blackbox.weight_std=0.05",
+          "blackbox.goal_std=0.005", "train.num_envs=16", "train.iterations_per_chunk=5",
+          "seeds=2"]  # fmt: skip
+
+
+@pytest.mark.parametrize("num_basis, bound_m", [(10, 0.004), (20, 0.0005)])
+def test_theta0_reproduces_the_demo(num_basis, bound_m):
+    """The demo's RBF fit, integrated option by option as the agent does, follows the demo:
+    measured max position error 2.5 mm (10 RBFs) and 0.26 mm (20), gripper 0.12 / 0.007."""
+    cfg = apply_overrides(PickPlaceBlackBoxConfig(), ["physics=False"])
+    demo = demonstration(cfg)
+    opts = rbf_options.fit_options(
+        cfg.dmp.system(), demo, cfg.task.dt, cfg.task.segment_ends, cfg.dmp.min_amplitude,
+        num_basis, 0.01, 0.1,
+    )  # fmt: skip
+    assert opts.theta0.shape == (5 * 3 * (1 + num_basis),) == opts.scale.shape
+    goals, _ = opts.unpack(opts.theta0)
+    np.testing.assert_allclose(goals, demo[np.array(cfg.task.segment_ends)], atol=1e-6)
+    points = cfg.task.points(demo)
+    reward = lambda t, x, xd, info: cfg.task.reward_terms(points, t, x, xd, info)  # noqa: E731
+    x0 = jnp.asarray(demo[0], jnp.float32)
+    episode = jax.jit(lambda th: rbf_options.episode(opts, th, x0, jax.random.PRNGKey(0), reward))
+    ep = episode(opts.theta0)
+    error = np.linalg.norm(np.asarray(ep.references)[:, :3] - demo[:, :3], axis=-1)
+    assert error.max() < bound_m
+    assert np.abs(np.asarray(ep.references)[:, 3:6] - demo[:, 3:6]).max() < 1e-3
+    np.testing.assert_array_equal(ep.positions, ep.references)  # no plant: measured = DMP
+    assert ep.extrinsic.shape == (cfg.task.num_steps,)
+    # a moved goal moves the option's end there (the DMP converges within the option)
+    moved = episode(opts.theta0.at[2].add(0.02))
+    assert abs(float(moved.references[cfg.task.segment_ends[0], 2] - demo[450, 2]) - 0.02) < 2e-3
+
+
+def test_pibb_weights_follow_the_formula():
+    returns = jnp.array([-3.0, -1.0, -2.0, jnp.nan])
+    w = pibb_weights(returns, 10.0)
+    expected = np.exp(10 * (np.array([-3.0, -1.0, -2.0, -3.0]) + 1.0) / 2.0)
+    np.testing.assert_allclose(w, expected / expected.sum(), rtol=1e-5)
+
+
+@pytest.mark.parametrize("method", ["pibb", "cmaes"])
+def test_search_improves_the_greedy_return(method):
+    """10 iterations of 16 episodes raise every seed's greedy return over theta0's: measured
+    -45.3 -> -33.8..-36.7 (PI^BB) and -34.8..-35.9 (CMA-ES) on 3 seeds, eq. 7 in cm."""
+    cfg = apply_overrides(PickPlaceBlackBoxConfig(), [*SEARCH, f"blackbox.method={method}"])
+    _, opt, init, chunk, evaluate, _ = make_blackbox(cfg, demonstration(cfg))
+    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), cfg.seeds))
+    logged = []
+    for _ in range(2):
+        states, metrics = chunk(states)
+        logged.append(np.asarray(metrics["eval_return"]))
+    curve = np.concatenate(logged, axis=1)
+    z = jax.vmap(opt.mean)(states.opt)
+    keys = jax.random.split(jax.random.PRNGKey(1), cfg.seeds)[:, None]
+    after = np.asarray(evaluate(z, keys).extrinsic.sum(-1))[:, 0]
+    before = np.asarray(evaluate(jnp.zeros_like(z), keys).extrinsic.sum(-1))[:, 0]
+    np.testing.assert_allclose(curve[:, 0], before, rtol=1e-5)  # iteration 0's greedy = theta0
+    assert np.all(after - before > 0.1 * np.abs(before)), (before, after)  # measured 19-25 %
+    sigma = np.asarray(jax.vmap(opt.sigma)(states.opt))
+    if method == "pibb":
+        np.testing.assert_allclose(sigma, 0.95**10, rtol=1e-5)
+
+
+def test_config_is_checked():
+    with pytest.raises(ConfigError, match="blackbox.method"):
+        apply_overrides(PickPlaceBlackBoxConfig(), ["blackbox.method=sgd"])
+
+
+TINY = ["physics=False", "seeds=1", "eval_episodes=2", "train.num_envs=4", "train.iterations=2",
+        "train.iterations_per_chunk=1", "blackbox.num_basis=4"]  # fmt: skip
+
+
+def test_tiny_runs_write_summary_metrics_and_compare(tmp_path, capsys):
+    """``hdmpjax train pickplace_pibb`` / ``pickplace_cmaes`` end to end, then plot_compare."""
+    runs = []
+    for method in ("pibb", "cmaes"):
+        out = tmp_path / method
+        cli.main(["train", f"pickplace_{method}", "--out", str(out),
+                  *sum((["--set", s] for s in TINY), [])])  # fmt: skip
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["method"] == method and summary["iterations"] == 2
+        assert summary["episodes_per_seed"] == 8 and summary["num_parameters"] == 75
+        keys = ("return", "initial_return", "learned_path_length_m", "grasp_dist_m",
+                "success_rate_per_seed", "reward_terms", "train_wall_s", "environment")  # fmt: skip
+        assert all(key in summary for key in keys)
+        assert np.isnan(summary["success_rate"])  # not measured without physics
+        rows = list(csv.DictReader((out / "metrics.csv").open()))
+        assert [r["agent"] for r in rows] == [method, method]
+        walls = [float(r["train_wall_s"]) for r in rows]
+        assert 0 < walls[0] < walls[1] <= summary["train_wall_s"]
+        assert np.isfinite(float(rows[0]["eval_return"])) and "r_control" in rows[0]
+        data = np.load(out / "trajectories.npz")
+        assert data["learned"].shape == data["initial"].shape == (1, 1351, 7)
+        assert (out / "fig8_trajectory.png").exists()
+        runs.append(out)
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import plot_compare
+
+    capsys.readouterr()
+    plot_compare.main([*map(str, runs), "--out", str(tmp_path / "compare.png")])
+    table = capsys.readouterr().out
+    assert "pibb (pibb)" in table and "cmaes (cmaes)" in table
+    assert (tmp_path / "compare.png").exists()
