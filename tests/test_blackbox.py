@@ -18,9 +18,10 @@ from hdmpjax.training.blackbox import PickPlaceBlackBoxConfig, make_blackbox
 from hdmpjax.training.pickplace import demonstration
 
 ROOT = Path(__file__).resolve().parents[1]
-# num_basis=4: theta0 is 1-2 cm off the demo's grasp / release points, so there is return to
-# gain within a few iterations of 16 episodes. With 20 RBFs and no physics theta0 is 0.3 mm from
-# the demo and sits in the cones of eq. 7's point terms: every small step loses return there.
+# num_basis=4: theta0's reference is 13 mm off the demo's grasp point, 6 mm off the destination
+# (33 mm at most), so there is return to gain within a few iterations of 16 episodes. With 20
+# RBFs and no physics theta0 is 0.3 mm from the demo and sits in the cones of eq. 7's point
+# terms: every small step loses return there.
 SEARCH = ["physics=False", "blackbox.num_basis=4", "blackbox.weight_std=0.05",
           "blackbox.goal_std=0.005", "train.num_envs=16", "train.iterations_per_chunk=5",
           "seeds=2"]  # fmt: skip
@@ -106,6 +107,8 @@ def test_tiny_runs_write_summary_metrics_and_compare(tmp_path, capsys):
         keys = ("return", "initial_return", "learned_path_length_m", "grasp_dist_m",
                 "success_rate_per_seed", "reward_terms", "train_wall_s", "environment")  # fmt: skip
         assert all(key in summary for key in keys)
+        assert len(summary["return_per_seed"]) == len(summary["initial_return_per_seed"]) == 1
+        assert summary["theta0_reference_error_max_m"] < 0.05  # 4 RBFs: measured 33 mm
         assert np.isnan(summary["success_rate"])  # not measured without physics
         rows = list(csv.DictReader((out / "metrics.csv").open()))
         assert [r["agent"] for r in rows] == [method, method]

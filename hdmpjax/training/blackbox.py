@@ -185,10 +185,18 @@ def run_blackbox(cfg: PickPlaceBlackBoxConfig, out: Path, resume: bool = False) 
     train_s = time.time() - start
     done = int(np.asarray(jax.device_get(states.iteration)).reshape(-1)[0])
     z = jax.vmap(opt.mean)(states.opt)
-    report, first = evaluate_policy(cfg, evaluate, metrics_fn, z, cfg.seed + 10_000)
+    returns = []
+
+    def evaluated(zs, keys):  # evaluate, keeping each seed's mean return
+        episodes = evaluate(zs, keys)
+        returns.append(np.asarray(jnp.sum(episodes.extrinsic, -1)).mean(axis=1).tolist())
+        return episodes
+
+    report, first = evaluate_policy(cfg, evaluated, metrics_fn, z, cfg.seed + 10_000)
     before, first0 = evaluate_policy(
-        cfg, evaluate, metrics_fn, jnp.zeros_like(z), cfg.seed + 10_000
+        cfg, evaluated, metrics_fn, jnp.zeros_like(z), cfg.seed + 10_000
     )
+    report["return_per_seed"], before["return_per_seed"] = returns
     goals0, _ = opts.unpack(opts.theta0)
     goals = jax.vmap(lambda zz: opts.unpack(opts.theta0 + opts.scale * zz)[0])(z)
     moved = np.linalg.norm((np.asarray(goals) - np.asarray(goals0)[None])[..., :3], axis=-1)
