@@ -2,11 +2,13 @@
 
 ``python experiments/plot_compare.py RUN [RUN ...] --out FIG.png``: greedy return, path length
 and success (seed means of ``metrics.csv``'s ``eval_return``, ``path_length``, ``success``)
-against episodes per seed (``(iteration + 1) x train.num_envs``) and against training wall time
-(the rows' ``train_wall_s`` where logged, as the black-box baselines do; otherwise, for HRL runs,
-``summary.json``'s ``train_wall_s`` spread evenly over the iterations, which books the
-pre-training and compile time to the iterations), one line per run and agent. The table gives
-the final evaluation of ``summary.json`` (or, without one, the last logged iteration).
+against the episodes per seed run before the iteration (``iteration x train.num_envs``: a row's
+greedy episode is that of the policy the iteration starts from) and against training wall time
+at the iteration's end (the rows' ``train_wall_s`` where logged, as the black-box baselines do;
+otherwise, for HRL runs, ``summary.json``'s ``train_wall_s`` spread evenly over the iterations,
+which books the pre-training and compile time to them), one line per run and agent. The table
+gives the final evaluation of ``summary.json`` (or, without one, the last logged iteration) and
+the episodes per seed of the whole training.
 """
 
 from __future__ import annotations
@@ -58,7 +60,8 @@ def load(run: Path) -> list[dict]:
             "wall": summary.get("train_wall_s", wall[-1]),
         }
         out.append({
-            "label": f"{run.name} ({agent})", "agent": agent, "episodes": (its + 1) * num_envs,
+            "label": f"{run.name} ({agent})", "agent": agent, "episodes": its * num_envs,
+            "total": (its[-1] + 1) * num_envs,
             "wall": wall, "curves": curves, "final": final, "unit": unit,
         })  # fmt: skip
     return out
@@ -72,7 +75,7 @@ def table(lines: list[dict]) -> str:
         f = line["final"]
         text.append(
             f"| {line['label']} | {line['unit']} | {f['return']:.3f} | {f['path']:.4f} | "
-            f"{f['success']:.2f} | {int(line['episodes'][-1])} | {f['wall']:.0f} |"
+            f"{f['success']:.2f} | {int(line['total'])} | {f['wall']:.0f} |"
         )
     return "\n".join(text)
 
@@ -84,6 +87,8 @@ def plot(lines: list[dict], out: Path) -> Path:
             for row, x in enumerate((line["episodes"], line["wall"])):
                 axes[row, col].plot(x, line["curves"][key], marker=".", label=line["label"])
                 axes[row, col].set_ylabel(label)
+    for row in range(2):
+        axes[row, -1].set_ylim(-0.05, 1.05)  # success; NaN (not measured) without physics
     for col in range(len(PANELS)):
         axes[0, col].set_xlabel("episodes per seed")
         axes[1, col].set_xlabel("training wall time [s]")

@@ -119,11 +119,24 @@ def test_tiny_runs_write_summary_metrics_and_compare(tmp_path, capsys):
         assert data["learned"].shape == data["initial"].shape == (1, 1351, 7)
         assert (out / "fig8_trajectory.png").exists()
         runs.append(out)
+    # an HRL pickplace run's layout: agent "hrl", no train_wall_s column (summary.json's instead)
+    hrl = tmp_path / "hrl"
+    hrl.mkdir()
+    (hrl / "config.json").write_text(json.dumps({"train": {"num_envs": 3}}))
+    (hrl / "summary.json").write_text(json.dumps({"return": -1.5, "train_wall_s": 40.0,
+        "learned_path_length_m": 1.2, "success_rate": 0.5}))  # fmt: skip
+    (hrl / "metrics.csv").write_text("iteration,agent,seed,eval_return,path_length,success\n"
+        "0,hrl,0,-2,1.3,0\n0,hrl,1,-4,1.3,1\n1,hrl,0,-1,1.2,1\n1,hrl,1,-1,1.2,1\n")  # fmt: skip
     sys.path.insert(0, str(ROOT / "experiments"))
     import plot_compare
 
+    (line,) = plot_compare.load(hrl)
+    np.testing.assert_allclose(line["curves"]["eval_return"], [-3.0, -1.0])
+    np.testing.assert_allclose(line["episodes"], [0, 3])
+    np.testing.assert_allclose(line["wall"], [20.0, 40.0])
     capsys.readouterr()
-    plot_compare.main([*map(str, runs), "--out", str(tmp_path / "compare.png")])
+    plot_compare.main([*map(str, runs), str(hrl), "--out", str(tmp_path / "compare.png")])
     table = capsys.readouterr().out
     assert "pibb (pibb)" in table and "cmaes (cmaes)" in table
+    assert "| hrl (hrl) |  | -1.500 | 1.2000 | 0.50 | 6 | 40 |" in table
     assert (tmp_path / "compare.png").exists()
