@@ -7,6 +7,14 @@ iterations, ``cfg.seeds`` seeds vmapped) and evaluation (``training.pickplace.ev
 on the same keys) as ``pickplace``. Each iteration runs the population and one greedy lane (the
 mean, no noise) in one vmapped batch, then the update (``rl.blackbox``); the greedy lane's
 metrics are those of the mean the iteration starts from.
+
+Measured without physics (CPU, defaults: 512 episodes x 30 iterations, 2 seeds, eq. 7 in cm):
+theta0's greedy return -27.46 became -28.77 (PI^BB) and -31.04 (CMA-ES). The demo's fit (0.26 mm
+off the demo) sits at the tips of the cones of eq. 7's point terms (|x - x_grasp| etc., whose
+gradient is 10 return per cm), so every perturbation loses return, and the default exploration
+(1 cm goals) costs ~60 per exploring episode; with 4 RBFs (13 mm off the grasp) both gain
+20-25 % in 10 iterations of 16 episodes (tests/test_blackbox.py). With MJX physics theta0 was
+tracked to 0.9 mm and placed the cylinder (CPU preset, 1 episode).
 """
 
 from __future__ import annotations
