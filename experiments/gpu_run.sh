@@ -2,7 +2,8 @@
 # One device call: install the carried wheels, then run the GPU parts named as arguments, each
 # under its own time limit, writing results under $OUT (run directories as one .tar.gz each,
 # checkpoints left out, since the device tool returns at most 8 files).
-#   parts: physics dmp improve generalize pickplace pickplace_case2 pickplace_shortcut trainbench
+#   parts: physics dmp improve generalize pickplace pickplace_case2 pickplace_pibb pickplace_cmaes
+#          pickplace_shortcut trainbench
 # Budgets: PP_SET / PP_TIME (pickplace), IMPROVE_SET / IMPROVE_TIME, GEN_SET / GEN_TIME,
 # TRAINBENCH_* and PHYS_* override the defaults below.
 set -u
@@ -22,8 +23,10 @@ python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.d
 # wheel install ~15 s of it.
 PP_MARGIN=${PP_MARGIN:-160}
 REACH_MARGIN=${REACH_MARGIN:-100}
-PP_TIME=${PP_TIME:-400}
-PP_SET=${PP_SET:-"--set seeds=5 --set train.num_envs=128 --set train.iterations=30 --set max_contact_points=16"}
+PP_TIME=${PP_TIME:-0}  # 0: the experiment's defaults, as `make train EXP=pickplace` runs them
+PP_SET=${PP_SET:-}
+BB_TIME=${BB_TIME:-0}
+BB_SET=${BB_SET:-}
 IMPROVE_TIME=${IMPROVE_TIME:-330}
 IMPROVE_SET=${IMPROVE_SET:-"--set train.num_envs=128 --set train.iterations=60"}
 GEN_TIME=${GEN_TIME:-330}
@@ -36,14 +39,28 @@ pack() {  # pack NAME: the run directory runs/NAME without checkpoints, and its 
   tar czf "$OUT/$1.tar.gz" --exclude=checkpoints "runs/$1" "$OUT/$1.log" 2>/dev/null
   rm -f "$OUT/$1.log"
 }
-train() {  # train NAME SECONDS MARGIN --set ...: one experiment under its budget, then pack it
+train() {  # train NAME SECONDS MARGIN [--set ...]: one experiment under its budget, then pack it.
+  # SECONDS 0: no --set train.time_limit_s (the experiment's own default budget). The log's last
+  # line is the whole command's wall time (pre-training, compile, training, evaluation, figures).
   local name=$1 seconds=$2 margin=$3; shift 3
+  local limit=(); [ "$seconds" -gt 0 ] && limit=(--set train.time_limit_s="$seconds")
   rm -rf "runs/$name"  # a warm machine keeps the last call's runs/, already packed
-  timeout $((seconds + margin)) python3 experiments/train.py "${EXP:-$name}" --out "runs/$name" \
-    "$@" --set train.time_limit_s="$seconds" > "$OUT/$name.log" 2>&1
-  local rc=$?; pack "$name"; return $rc
+  local t0=$SECONDS
+  timeout $((${seconds:-0} > 0 ? seconds + margin : ${WHOLE_LIMIT:-590})) python3 experiments/train.py \
+    "${EXP:-$name}" --out "runs/$name" "$@" "${limit[@]}" > "$OUT/$name.log" 2>&1
+  local rc=$?
+  echo "whole run: $((SECONDS - t0)) s (rc $rc, $CONCURRENT runs on the GPU at once)" >> "$OUT/$name.log"
+  pack "$name"; return $rc
 }
-for part in "$@"; do
+# PARALLEL=1: the parts run at once on the one GPU (each gets 1/N of its memory); their XLA
+# compiles then overlap on the host's cores. Timings are then those of a shared GPU.
+CONCURRENT=1
+if [ "${PARALLEL:-0}" = 1 ]; then
+  CONCURRENT=$#
+  export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $#, 3))")
+fi
+run_part() {
+  local part=$1
   case $part in
     physics) timeout ${PHYS_LIMIT:-200} python3 experiments/bench_physics.py --out "$OUT/bench_physics_gpu.json" \
       --batches ${PHYS_BATCHES:-1024 4096 16384} --nstep 100 --nctrl 25 --repeats ${PHYS_REPEATS:-3} --c-batch 1024 --threads 16 ${PHYS_ARGS:-} \
@@ -53,10 +70,15 @@ for part in "$@"; do
     improve) train improve "$IMPROVE_TIME" "$REACH_MARGIN" $IMPROVE_SET ;;
     generalize) train generalize "$GEN_TIME" "$REACH_MARGIN" $GEN_SET ;;
     pickplace|pickplace_case2) train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET ;;
+    pickplace_pibb|pickplace_cmaes) train "$part" "$BB_TIME" "$PP_MARGIN" $BB_SET ;;
     pickplace_shortcut) EXP=pickplace train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET $SHORTCUT_SET ;;
     trainbench) timeout ${TRAINBENCH_LIMIT:-400} python3 experiments/benchmark.py \
       --out "$OUT/bench_train_gpu.json" --skip-dmp --train-batches ${TRAINBENCH_BATCHES:-64 256 1024} \
       > "$OUT/trainbench.log" 2>&1 ;;
   esac
   echo "$part rc=$?"
+}
+for part in "$@"; do
+  if [ "${PARALLEL:-0}" = 1 ]; then run_part "$part" & else run_part "$part"; fi
 done
+wait

@@ -42,11 +42,12 @@ def _terms(task, points, t, x, grasped):
 
 def test_reward_terms_fire_where_eq7_says():
     task = PickPlaceTask()
+    assert task.length_unit == 0.01  # eq. 7's lengths in centimetres
     demo = demonstration(PickPlaceConfig())
     points = task.points(demo)
     off = jnp.asarray(demo[task.grasp_step]).at[0].add(0.03)
     at_grasp = _terms(task, points, task.grasp_step, off, 1.0)
-    assert at_grasp["grasp"] == pytest.approx(-10 * 0.03, rel=1e-4)
+    assert at_grasp["grasp"] == pytest.approx(-10 * 3.0, rel=1e-4)  # 10 per cm
     assert at_grasp["release"] == 0.0 and at_grasp["terminal"] == 0.0
     mid = (task.grasp_step + task.release_step) // 2
     dropped = _terms(task, points, mid, jnp.asarray(demo[mid]), 0.0)
@@ -58,6 +59,27 @@ def test_reward_terms_fire_where_eq7_says():
     assert _terms(task, points, task.release_step - 5, low, 1.0)["height"] < 0.0
     tilted = jnp.asarray(demo[mid]).at[3].add(0.1)
     assert _terms(task, points, mid, tilted, 1.0)["orientation"] < held["orientation"]
+
+
+def test_eq7_in_metres_is_the_same_episode_with_lengths_in_metres():
+    """Each term in centimetres rescales to the metre one: distances by 1/100, the speed term by
+    1/100^2, orientation (radians) and hold (time) unchanged."""
+    cm, m = PickPlaceTask(), PickPlaceTask(length_unit=1.0)
+    demo = demonstration(PickPlaceConfig())
+    points = cm.points(demo)
+    rng = np.random.default_rng(1)
+    total_cm, total_m = {}, {}
+    for t in (cm.grasp_step, cm.grasp_step + 100, cm.release_step - 5, cm.release_step, 1350):
+        x = jnp.asarray(demo[t] + 0.01 * rng.standard_normal(7), jnp.float32)
+        xd = jnp.asarray(0.2 * rng.standard_normal(7), jnp.float32)
+        info = {"grasped": jnp.asarray(0.0)}
+        for total, task in ((total_cm, cm), (total_m, m)):
+            for k, v in task.reward_terms(points, t, x, xd, info).items():
+                total[k] = total.get(k, 0.0) + v
+    assert total_cm["control"] == pytest.approx(1e4 * total_m["control"], rel=1e-4)
+    assert total_cm["grasp"] == pytest.approx(100 * total_m["grasp"], rel=1e-4)
+    assert total_cm["hold"] == pytest.approx(total_m["hold"], rel=1e-6)
+    assert float(cm.eq7_in_metres(total_cm)) == pytest.approx(sum(total_m.values()), rel=1e-4)
 
 
 def test_tiny_pickplace_run_in_mjx(tmp_path):

@@ -146,3 +146,11 @@ def test_pretraining_fits_targets_unclipped():
     pred = Actor(action_dim=2).apply(variables, x)
     assert float(losses[-1]) < 1e-2 * float(losses[0])
     assert float(jnp.max(pred[:, 0])) > 250.0
+
+
+def test_return_to_go_discounts_the_later_options():
+    from hdmpjax.rl.hierarchical import return_to_go
+
+    r = jnp.asarray([1.0, 2.0, -4.0])
+    g = np.asarray(return_to_go(r, 0.5))
+    np.testing.assert_allclose(g, [1.0 + 0.5 * (2.0 + 0.5 * -4.0), 2.0 + 0.5 * -4.0, -4.0])

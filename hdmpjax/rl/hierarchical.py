@@ -54,6 +54,26 @@ class HierarchyConfig:
     """Weight of the task's (extrinsic) reward of each step in the intrinsic one (0: the
     sub-controller sees only its goal and the speed term; > 0 it also pays, e.g., eq. 5's path
     length, which the shape of its forcing term decides)."""
+    length_unit: float = 1.0
+    """Unit [m] of the position dimensions (the first three) in the intrinsic reward: its speed
+    and goal terms are taken of ``x / length_unit`` there, the other dimensions (orientation,
+    gripper) unscaled. Pick-and-place sets 0.01 to match eq. 7's centimetres."""
+    meta_monte_carlo: bool = False
+    """True: the meta-critic regresses on each option's Monte-Carlo return-to-go
+    ``G_k = sum_{j >= k} gamma^(j - k) R_j`` of the episode (stored as the reward with discount
+    0) instead of bootstrapping ``R_k + gamma Q'(s_{k+1}, pi'(s_{k+1}))``. The meta level has one
+    decision per option (5 in pick-and-place): the bootstrap adds the target critic's error at
+    every one of them, while the return is measured exactly (its only noise the later options'
+    exploration)."""
+    split_exploration: bool = False
+    """True: half of each iteration's exploring episodes explore the meta level only (the goal of
+    one option, taking the options in turn, with the sub-controller greedy) and only they feed
+    the meta buffer; the other half explore the forcing terms only (goals greedy). With both
+    levels exploring at once, the return that the meta-critic regresses on carries the speed
+    cost of the forcing noise of every option (pick-and-place, cm: greedy -36, exploring -97),
+    which buries the few return units that a centimetre of goal is worth; with one goal moved
+    and the rest of the episode greedy, an option's Monte-Carlo return is a function of that
+    goal alone (and of the object's start noise)."""
     meta_dims: int = -1
     """How many leading goal dimensions the meta-controller picks (-1: all). The others are the
     demonstration's option goals: with 3, the pick-and-place meta picks goal positions only, as
@@ -138,6 +158,7 @@ class HierarchicalAgent(NamedTuple):
     def step(self, state: AgentState, reward_fn, explore, carry: tuple, inputs) -> tuple:
         """One control step: meta goal (at option starts), forcing term, DMP, plant, rewards.
 
+        ``explore`` (shape (K + 1,)) scales the goal noise of each option and the forcing noise.
         ``inputs`` is one row of ``schedule()``; returns ``(carry, outputs)`` for ``lax.scan``.
         """
         cfg = self.config
@@ -148,7 +169,8 @@ class HierarchicalAgent(NamedTuple):
         meta_actor_obs, meta_obs = self.meta_obs(t, x, xd)
         if cfg.hierarchical:
             proposal = self.meta.act(state.meta, meta_actor_obs)
-            proposal = proposal + explore * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
+            goal_noise = explore[k] * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
+            proposal = proposal + goal_noise
             proposal = self.meta.bound(proposal)
             if cfg.meta_dims >= 0:
                 kept = self.option_goals[k, cfg.meta_dims :]
@@ -163,7 +185,7 @@ class HierarchicalAgent(NamedTuple):
         actor_obs = jnp.concatenate([s[None], g])
         rho = cfg.noise_correlation
         noise = rho * noise + jnp.sqrt(1.0 - rho**2) * jax.random.normal(key_noise, (dim,))
-        noise_scale = cfg.sub_noise * state.sub.actor["constants"]["out_std"] * explore
+        noise_scale = cfg.sub_noise * state.sub.actor["constants"]["out_std"] * explore[-1]
         f = self.sub.act(state.sub, actor_obs) + noise_scale * noise
         dmp = DMPState(x=x, v=tau * xd, s=s)
         reference = None if self.spans is None else self.spans[k]
@@ -180,8 +202,9 @@ class HierarchicalAgent(NamedTuple):
         terms = reward_fn(t + 1, measured_next, measured_xd, info)
         r_ext = sum(terms.values())
         ending = n + 1 == span
-        r_int = -(cfg.speed_weight * jnp.sum(xd_next**2) * self.dt)
-        r_int = r_int - ending * cfg.goal_weight * jnp.linalg.norm(x_next - g)
+        unit = jnp.where(jnp.arange(dim) < 3, 1.0 / cfg.length_unit, 1.0)
+        r_int = -(cfg.speed_weight * jnp.sum((unit * xd_next) ** 2) * self.dt)
+        r_int = r_int - ending * cfg.goal_weight * jnp.linalg.norm(unit * (x_next - g))
         r_int = r_int + cfg.task_weight * r_ext
         last = t + 1 == cfg.num_steps
         transition = Transition(
@@ -200,7 +223,11 @@ class HierarchicalAgent(NamedTuple):
     def episode(
         self, state: AgentState, reward_fn, x0: Array, key: Array, explore: Array | float
     ) -> Episode:
-        """One episode from rest at ``x0``; ``explore`` scales the exploration noise (0: greedy)."""
+        """One episode from rest at ``x0``; ``explore`` scales the exploration noise (0: greedy):
+        a scalar for both levels, or ``(K + 1,)``: the goal noise of each option, then the
+        forcing-term noise."""
+        num_options = len(self.config.segment_ends)
+        explore = jnp.broadcast_to(jnp.asarray(explore, jnp.float32), (num_options + 1,))
         inputs = tuple(jnp.asarray(a) for a in self.schedule())
         body = lambda carry, row: self.step(state, reward_fn, explore, carry, row)  # noqa: E731
         final, outs = jax.lax.scan(body, self.start(x0, key), inputs)
@@ -221,12 +248,15 @@ class HierarchicalAgent(NamedTuple):
             is_last[:, None], a_final[None], a[next_index]
         )
         segment_return = jax.ops.segment_sum(r_ext, jnp.asarray(seg), num_segments=len(starts))
+        discount = gamma_meta * (1.0 - is_last)
+        if cfg.meta_monte_carlo:
+            segment_return, discount = return_to_go(segment_return, gamma_meta), 0.0 * discount
         meta = Transition(
             actor_obs=meta_actor_obs[starts],
             obs=meta_obs[starts],
             action=goals[starts],
             reward=segment_return,
-            discount=gamma_meta * (1.0 - is_last),
+            discount=discount,
             next_actor_obs=pick(meta_actor_obs, final_actor_obs),
             next_obs=pick(meta_obs, final_obs),
         )
@@ -240,3 +270,12 @@ class HierarchicalAgent(NamedTuple):
             reward_terms={name: jnp.sum(v) for name, v in terms.items()},
             final_info={} if self.plant is None else self.plant.info(plant_end),
         )
+
+
+def return_to_go(rewards: Array, gamma: float) -> Array:
+    """``G_k = r_k + gamma G_{k+1}`` over the last axis (``G_{K-1} = r_{K-1}``)."""
+    returns, running = [], jnp.zeros_like(rewards[..., -1])
+    for k in range(rewards.shape[-1] - 1, -1, -1):
+        running = rewards[..., k] + gamma * running
+        returns.append(running)
+    return jnp.stack(returns[::-1], axis=-1)

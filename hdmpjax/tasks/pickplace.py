@@ -55,6 +55,15 @@ class PickPlaceTask:
     hold_weight: float = 50.0
     speed_weight: float = 1e-2
     goal_weight: float = 10.0
+    length_unit: float = 0.01
+    """The unit [m] in which eq. 7 measures lengths (positions, distances, heights, and the
+    velocities of the speed term in unit/s); orientation is in radians, time in seconds. The
+    paper gives the weights without units. In metres (1.0) the speed term is ~1 % of a trained
+    policy's return and the 7.6 % shorter path that the landscape study found is worth 4e-4 of
+    it, below what either critic resolves (docs/BENCHMARKS.md); in centimetres (0.01, the
+    default) the speed term is 1e4x larger and the distance terms 100x: the shortcut pays
+    ~4 return against grasp / release errors of 3 return per 3 mm, and path and point accuracy
+    weigh alike. ``eq7_in_metres`` gives the same episode's return as eq. 7 in metres."""
     success_closure: float = 0.2
     """The gripper counts as open at the end when the finger closure is below this fraction."""
 
@@ -75,13 +84,18 @@ class PickPlaceTask:
     def reward_terms(
         self, points: PickPlacePoints, t: Array, x: Array, xd: Array, info: dict
     ) -> dict[str, Array]:
-        """Eq. 7 (plus the destination term) for arriving at the 7-D ``x`` at step ``t``."""
-        pos = x[:3]
+        """Eq. 7 (plus the destination term) for arriving at the 7-D ``x`` at step ``t``, lengths
+        in ``length_unit``."""
+        u = self.length_unit
+        pos = x[:3] / u
+        points = points._replace(
+            grasp=points.grasp / u, release=points.release / u, destination=points.destination / u
+        )
         transporting = (t > self.grasp_step) & (t <= self.release_step)
         c1 = jnp.where(t == self.grasp_step, jnp.linalg.norm(pos - points.grasp), 0.0)
         c2 = jnp.where(t == self.release_step, jnp.linalg.norm(pos - points.release), 0.0)
         orient = jnp.linalg.norm(x[3:6] - points.orientation[t])
-        near = jnp.linalg.norm(pos[:2] - points.release[:2]) < self.shelf_radius
+        near = jnp.linalg.norm(pos[:2] - points.release[:2]) < self.shelf_radius / u
         height = jnp.where(transporting & near, jnp.abs(pos[2] - points.release[2]), 0.0)
         held = info["grasped"] if "grasped" in info else jnp.ones(())
         terminal = jnp.where(t == self.num_steps, jnp.linalg.norm(pos - points.destination), 0.0)
@@ -91,9 +105,17 @@ class PickPlaceTask:
             "orientation": -self.orient_weight * orient * self.dt,
             "height": -self.height_weight * height * self.dt,
             "hold": -self.hold_weight * jnp.where(transporting, 1.0 - held, 0.0) * self.dt,
-            "control": -self.speed_weight * jnp.sum(xd[:3] ** 2) * self.dt,
+            "control": -self.speed_weight * jnp.sum((xd[:3] / u) ** 2) * self.dt,
             "terminal": -self.goal_weight * terminal,
         }
+
+    def eq7_in_metres(self, terms: dict[str, Array]) -> Array:
+        """The return of ``reward_terms`` (summed over an episode) with lengths in metres: each
+        term is linear in ``1 / length_unit`` (the speed term quadratic, orientation and hold
+        free of lengths), so the metre return is a rescaling term by term."""
+        u = self.length_unit
+        power = {"orientation": 0, "hold": 0, "control": 2}
+        return sum(v * u ** power.get(k, 1) for k, v in terms.items())
 
     def outcome(self, points: PickPlacePoints, positions: Array, info: dict) -> dict[str, Array]:
         """Success (object upright on the shelf within tolerance, gripper open) and distances."""

@@ -122,7 +122,8 @@ def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray):
 
     def metrics_fn(episode):
         info = episode.final_info if cfg.physics else unmeasured
-        return cfg.task.outcome(points, episode.positions, info)
+        outcome = cfg.task.outcome(points, episode.positions, info)
+        return {**outcome, "return_m": cfg.task.eq7_in_metres(episode.reward_terms)}
 
     run = make_run(cfg, demo, True, plant, reward_fn, metrics_fn)
     return (*run, metrics_fn)
@@ -140,6 +141,9 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
     train_s = time.time() - start
     trained = trained_iterations(states, cfg.train.actor_delay)
     report, first = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
+    before, _ = evaluate_policy(
+        cfg, evaluate, metrics_fn, pretrained_states(states), cfg.seed + 10_000
+    )
     best = evaluate_best(cfg, out, evaluate, metrics_fn, states)
     pre = jax.device_get(pre)
     summary = {
@@ -148,6 +152,10 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
         **report,
         "demo_path_length_m": path_length(demo[:, :3]),
         "best_checkpoint": best,
+        "pretrained_eval": before,
+        "improved_seeds": int(
+            np.sum(np.array(report["return_per_seed"]) > before["return_per_seed"])
+        ),
         "pretrained_success": np.asarray(pre["pretrained_success"]).tolist(),
         "pretrained_path_length_m": np.asarray(pre["pretrained_path_length"]).tolist(),
         "num_envs": cfg.train.num_envs,
@@ -182,6 +190,7 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
     gap = episodes.positions[..., :3] - episodes.references[..., :3]
     tracking = np.linalg.norm(np.asarray(jax.device_get(gap)), axis=-1)
     terms = jax.device_get(episodes.reward_terms)
+    returns = np.sum(np.asarray(jax.device_get(episodes.extrinsic)), -1)
     success = np.asarray(outcome["success"])
     report = {
         "success_rate": float(success.mean()),
@@ -194,10 +203,25 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
         "tracking_error_mean_m": float(tracking.mean()),
         "tracking_error_max_m": float(tracking.max()),
         "reward_terms": {k: float(np.mean(v)) for k, v in terms.items()},
-        "return": float(np.mean(np.sum(np.asarray(jax.device_get(episodes.extrinsic)), -1))),
+        "return": float(np.mean(returns)),
+        "return_per_seed": np.mean(returns, axis=1).tolist(),
+        "return_m": float(np.mean(outcome["return_m"])),
+        "return_m_per_seed": np.mean(outcome["return_m"], axis=1).tolist(),
         "nonfinite_episodes": int(np.sum(outcome["nonfinite"])),
     }
     return report, first
+
+
+def pretrained_states(states):
+    """``states`` with both actors set back to their pre-trained parameters (``prior_actor``):
+    the pre-trained policy, evaluated on the same episodes as the trained one (paired)."""
+    agent = states.agent
+    return states.replace(
+        agent=agent.replace(
+            sub=agent.sub.replace(actor=agent.sub.prior_actor),
+            meta=agent.meta.replace(actor=agent.meta.prior_actor),
+        )
+    )
 
 
 def evaluate_best(cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like) -> dict:
@@ -211,7 +235,7 @@ def evaluate_best(cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like) -
     states = checkpoint.restore(directory, like)
     report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
     keys = ("success_rate", "success_rate_per_seed", "learned_path_length_m", "grasp_dist_m",
-            "release_dist_m", "return")  # fmt: skip
+            "release_dist_m", "return", "return_per_seed", "return_m")  # fmt: skip
     return {"iteration": step, **{k: report[k] for k in keys}}
 
 

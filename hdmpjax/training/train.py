@@ -102,14 +102,32 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
     ``r_<term>``.
     """
 
+    def exploration(explore: Array | float) -> tuple[Array, Array]:
+        """Noise scales (num_envs, K + 1) of the exploring episodes (``HierarchicalAgent.episode``)
+        and which of them feed the meta buffer: all, or with ``split_exploration`` the first
+        half, each of which moves one option's goal (options in turn) and no forcing term."""
+        hcfg = agent.config
+        num_options = len(hcfg.segment_ends)
+        scales = jnp.full((cfg.num_envs, num_options + 1), explore, jnp.float32)
+        if not (hcfg.split_exploration and hcfg.hierarchical):
+            return scales, jnp.ones(cfg.num_envs, bool)
+        episode = jnp.arange(cfg.num_envs)
+        meta = episode < cfg.num_envs // 2
+        moved = (episode % num_options)[:, None] == jnp.arange(num_options)[None]
+        goal_scales = jnp.where(meta[:, None] & moved, scales[:, :-1], 0.0)
+        forcing_scale = jnp.where(meta, 0.0, scales[:, -1])
+        return jnp.concatenate([goal_scales, forcing_scale[:, None]], axis=1), meta
+
     def rollouts(state: AgentState, key: Array, explore: Array | float, key_greedy: Array):
         """``num_envs`` exploring episodes and one greedy one (noise scale 0), all in one vmapped
-        scan: the greedy episode adds a lane to the batch, not a second sequential pass."""
+        scan: the greedy episode adds a lane to the batch, not a second sequential pass. Also
+        returns the exploring episodes' meta-buffer mask (``exploration``)."""
         keys = jnp.concatenate([jax.random.split(key, cfg.num_envs), key_greedy[None]])
-        scales = jnp.concatenate([jnp.full((cfg.num_envs,), explore, jnp.float32), jnp.zeros(1)])
+        scales, meta_mask = exploration(explore)
+        scales = jnp.concatenate([scales, jnp.zeros_like(scales[:1])])
         both = jax.vmap(lambda k, e: agent.episode(state, reward_fn, x0, k, e))(keys, scales)
         batch = jax.tree_util.tree_map(lambda x: x[:-1], both)
-        return batch, jax.tree_util.tree_map(lambda x: x[-1], both)
+        return batch, jax.tree_util.tree_map(lambda x: x[-1], both), meta_mask
 
     def flat(tree):
         return jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), tree)
@@ -133,7 +151,7 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         probe = AgentState(
             sub=agent.sub.init(sub_actor, empty), meta=agent.meta.init(meta_actor, empty)
         )
-        episodes, pretrained = rollouts(probe, key_roll, 1.0, key_greedy)
+        episodes, pretrained, _ = rollouts(probe, key_roll, 1.0, key_greedy)
         sub_tr, meta_tr = flat(episodes.sub), flat(episodes.meta)
         sub_critic = init_critics(key_sub, agent.sub, probe.sub, sub_tr)
         meta_critic = init_critics(key_meta, agent.meta, probe.meta, meta_tr)
@@ -168,11 +186,11 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         key, key_roll, key_sub, key_meta, key_eval = jax.random.split(ts.key, 5)
         progress = jnp.minimum(ts.iteration / max(cfg.iterations - 1, 1), 1.0)
         explore = 1.0 - (1.0 - cfg.final_noise) * progress
-        episodes, greedy = rollouts(ts.agent, key_roll, explore, key_eval)
+        episodes, greedy, meta_mask = rollouts(ts.agent, key_roll, explore, key_eval)
         finite = finite_episodes(episodes)
         sub_buffer = replay.add(ts.sub_buffer, flat(episodes.sub), per_step(finite, episodes.sub))
         meta_buffer = replay.add(
-            ts.meta_buffer, flat(episodes.meta), per_step(finite, episodes.meta)
+            ts.meta_buffer, flat(episodes.meta), per_step(finite & meta_mask, episodes.meta)
         )
         move = ts.iteration >= cfg.actor_delay
         sub, sub_metrics = learn(

@@ -1,0 +1,62 @@
+"""Split exploration of the hierarchical agent: goal noise per option, forcing noise apart."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hdmpjax.demo.generators import viapoint_line
+from hdmpjax.rl.networks import init_actor
+from hdmpjax.training.train import make_trainer
+from hdmpjax.training.viapoint import ViaPointConfig, build
+
+
+def _agent(split: bool):
+    cfg = ViaPointConfig(goal_copies=1)
+    cfg = dataclasses.replace(
+        cfg,
+        hierarchy=dataclasses.replace(
+            cfg.hierarchy, split_exploration=split, meta_monte_carlo=split
+        ),
+        train=dataclasses.replace(
+            cfg.train, num_envs=6, sub_updates=1, meta_updates=1, sub_buffer=2000, meta_buffer=60
+        ),
+    )
+    demo = viapoint_line(0).position
+    agent, targets = build(cfg, demo, True)
+    key_sub, key_meta = jax.random.split(jax.random.PRNGKey(0))
+    sub = init_actor(key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets)
+    meta = init_actor(key_meta, agent.meta.actor, targets.meta_inputs, targets.meta_targets)
+    return cfg, demo, agent, sub, meta
+
+
+def test_goal_noise_of_one_option_leaves_the_rest_of_the_episode_greedy():
+    cfg, demo, agent, sub, meta = _agent(True)
+    empty = {"params": {}}
+    from hdmpjax.rl.hierarchical import AgentState
+
+    state = AgentState(sub=agent.sub.init(sub, empty), meta=agent.meta.init(meta, empty))
+    reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2)}  # noqa: E731
+    x0, key = jnp.asarray(demo[0], jnp.float32), jax.random.PRNGKey(3)
+    greedy = agent.episode(state, reward, x0, key, 0.0)
+    second = agent.episode(state, reward, x0, key, jnp.asarray([0.0, 1.0, 0.0, 0.0]))
+    moved = np.linalg.norm(np.asarray(second.goals - greedy.goals), axis=-1)
+    assert moved[0] == 0.0 and moved[1] > 1e-3 and moved[2] == 0.0  # only option 1's goal
+    start = cfg.task.segment_ends[0]
+    np.testing.assert_array_equal(second.positions[: start + 1], greedy.positions[: start + 1])
+
+
+def test_split_exploration_feeds_the_meta_buffer_from_half_the_episodes_only():
+    for split, expected in ((False, 6 * 3), (True, 3 * 3)):
+        cfg, demo, agent, sub, meta = _agent(split)
+        reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2)}  # noqa: E731
+        metrics = lambda episode: {"end": episode.positions[-1, 0]}  # noqa: E731
+        x0 = jnp.asarray(demo[0], jnp.float32)
+        cfg_train = dataclasses.replace(cfg.train, iterations_per_chunk=1)
+        trainer = make_trainer(agent, reward, metrics, x0, cfg_train)
+        ts, _ = jax.jit(trainer.init)(jax.random.PRNGKey(0), sub, meta)
+        ts, _ = jax.jit(trainer.chunk)(ts)
+        assert int(ts.meta_buffer.size) == expected  # 3 options per episode
+        if split:  # Monte-Carlo option returns: stored with discount 0
+            assert np.all(np.asarray(ts.meta_buffer.data.discount[:expected]) == 0.0)
