@@ -2,8 +2,9 @@
 of ``pickplace``.
 
 The options' goal positions and RBF forcing weights are searched from the demo's fit, with
-``pickplace``'s env, reward (eq. 7), budget (train.num_envs=512 episodes per iteration,
-30 iterations, 5 seeds) and evaluation (``hdmpjax.training.blackbox``). Without a GPU and
+``pickplace``'s env, reward (eq. 7) and evaluation, 128 episodes per iteration x 30 iterations,
+5 seeds, the 'rotated' DMP and wide via-point / narrow point-goal exploration
+(``hdmpjax.training.blackbox``; measured without physics in docs/BASELINES_CPU.md). Without a GPU and
 without ``--set`` overrides ``experiments/train.py`` runs ``CPU_PRESET``: a tiny run that
 shows the pipeline end to end; its numbers mean nothing.
 """

@@ -22,8 +22,10 @@ ROOT = Path(__file__).resolve().parents[1]
 # (33 mm at most), so there is return to gain within a few iterations of 16 episodes. With 20
 # RBFs and no physics theta0 is 0.3 mm from the demo and sits in the cones of eq. 7's point
 # terms: every small step loses return there.
+# (unscaled, one goal std: the settings the numbers below were measured with.)
 SEARCH = ["physics=False", "blackbox.num_basis=4", "blackbox.weight_std=0.05",
-          "blackbox.goal_std=0.005", "train.num_envs=16", "train.iterations_per_chunk=5",
+          "blackbox.goal_std=0.005", "blackbox.goal_std_per_option=[]",
+          "dmp.formulation=unscaled", "train.num_envs=16", "train.iterations_per_chunk=5",
           "seeds=2"]  # fmt: skip
 
 
@@ -88,6 +90,22 @@ def test_search_improves_the_greedy_return(method):
 def test_config_is_checked():
     with pytest.raises(ConfigError, match="blackbox.method"):
         apply_overrides(PickPlaceBlackBoxConfig(), ["blackbox.method=sgd"])
+    with pytest.raises(ConfigError, match="goal_std_per_option"):
+        apply_overrides(PickPlaceBlackBoxConfig(), ["blackbox.goal_std_per_option=[0.01,-1]"])
+    cfg = apply_overrides(PickPlaceBlackBoxConfig(), ["blackbox.goal_std_per_option=[0.01]"])
+    with pytest.raises(ConfigError, match="one std per option"):
+        make_blackbox(cfg, demonstration(cfg))
+
+
+def test_goal_std_per_option_sets_the_goal_scales():
+    cfg = apply_overrides(PickPlaceBlackBoxConfig(), ["physics=False"])
+    demo = demonstration(cfg)
+    stds = (0.002, 0.03, 0.03, 0.002, 0.002)
+    opts = rbf_options.fit_options(
+        cfg.dmp.system(), demo, cfg.task.dt, cfg.task.segment_ends, cfg.dmp.min_amplitude,
+        4, stds, 0.02,
+    )  # fmt: skip
+    np.testing.assert_allclose(opts.scale[:15], np.repeat(stds, 3))
 
 
 TINY = ["physics=False", "seeds=1", "eval_episodes=2", "train.num_envs=4", "train.iterations=2",

@@ -104,10 +104,11 @@ def cmaes(population: int, dims: int, sigma0: float = 1.0) -> Optimizer:
     return Optimizer(init, ask, tell, lambda s: s.mean, lambda s: s.std)
 
 
-def make_optimizer(method: str, population: int, dims: int, eliteness: float, decay: float):
+def make_optimizer(method: str, population: int, dims: int, eliteness: float, decay: float,
+                   sigma0: float = 1.0):  # fmt: skip
     """``"pibb"`` or ``"cmaes"`` for a population of ``population`` in ``dims`` dimensions."""
     if method == "pibb":
-        return pibb(population, dims, eliteness, decay)
+        return pibb(population, dims, eliteness, decay, sigma0)
     if method == "cmaes":
-        return cmaes(population, dims)
+        return cmaes(population, dims, sigma0)
     raise ValueError(f"unknown black-box method {method!r}; choose 'pibb' or 'cmaes'")

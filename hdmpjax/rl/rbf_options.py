@@ -12,8 +12,9 @@ The parameters ``theta`` (one flat vector) are what the HRL's two controllers ac
   kept fixed.
 
 Layout: ``theta = [g_1..K (K x 3), w (K x 3 x N)]``. Exploration scales ``scale`` of the same
-shape: ``goal_std`` [m] for goals; ``weight_std * RMS_k(f_target[:, :3])`` for option k's
-weights (one value per option: a position dim that does not move in an option still explores).
+shape: ``goal_std`` [m] for goals (one value, or one per option); for option k's weights
+``weight_std * RMS_k(f_target[:, :3])`` (one value per option: a position dim that does not
+move in an option still explores).
 
 ``episode`` integrates the 7-D DMP option by option exactly as ``HierarchicalAgent.step`` does
 (option k from where option k-1 ended to ``g_k``, ``tau`` = option length x dt, phase
@@ -68,7 +69,7 @@ def fit_options(
     segment_ends: tuple[int, ...],
     min_amplitude: float,
     num_basis: int,
-    goal_std: float,
+    goal_std: float | tuple[float, ...],
     weight_std: float,
     ridge: float = 1e-8,
 ) -> RBFOptions:
@@ -93,7 +94,8 @@ def fit_options(
     goals = np.asarray(targets.meta_targets)
     theta0 = np.concatenate([goals[:, :POSITION_DIMS].ravel(), weights[:, :POSITION_DIMS].ravel()])
     weight_scale = np.repeat(weight_std * np.asarray(rms), POSITION_DIMS * num_basis)
-    scale = np.concatenate([np.full(k * POSITION_DIMS, goal_std), weight_scale])
+    goal_std = np.broadcast_to(np.asarray(goal_std, np.float64), (k,))
+    scale = np.concatenate([np.repeat(goal_std, POSITION_DIMS), weight_scale])
     config = HierarchyConfig(segment_ends=tuple(segment_ends))
     return RBFOptions(
         system=system,

@@ -8,13 +8,15 @@ on the same keys) as ``pickplace``. Each iteration runs the population and one g
 mean, no noise) in one vmapped batch, then the update (``rl.blackbox``); the greedy lane's
 metrics are those of the mean the iteration starts from.
 
-Measured without physics (CPU, defaults: 512 episodes x 30 iterations, 2 seeds, eq. 7 in cm):
-theta0's greedy return -27.46 became -28.77 (PI^BB) and -31.04 (CMA-ES). The demo's fit (0.26 mm
-off the demo) sits at the tips of the cones of eq. 7's point terms (|x - x_grasp| etc., whose
-gradient is 10 return per cm), so every perturbation loses return, and the default exploration
-(1 cm goals) costs ~60 per exploring episode; with 4 RBFs (13 mm off the grasp) both gain
-20-25 % in 10 iterations of 16 episodes (tests/test_blackbox.py). With MJX physics theta0 was
-tracked to 0.9 mm and placed the cylinder (CPU preset, 1 episode).
+Measured without physics (CPU, eq. 7 in cm, 2 seeds, docs/BASELINES_CPU.md): with one 1 cm goal
+std, weight std 0.1 and the 'unscaled' DMP (512 episodes x 30 iterations) theta0's greedy return
+-27.46 became -28.77 (PI^BB) and -31.04 (CMA-ES): the demo's fit (0.26 mm off the demo) sits at
+the tips of the cones of eq. 7's point terms (|x - x_grasp| etc., 10 return per cm). The
+defaults (the 'rotated' DMP, goal stds 2 mm at the grasp / release / destination and 3 cm at the
+two via-points, weight std 0.02, 128 episodes x 30 iterations) cut the corners: PI^BB -27.46 ->
+-22.26 / -21.15 (path 1.304 -> 1.157 m), CMA-ES -> -21.13 / -19.91 (1.038 m), grasp and release
+within 1 mm. With MJX physics theta0 was tracked to 0.9 mm and placed the cylinder (CPU preset,
+1 episode).
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config, evaluate_policy
 from hdmpjax.training.runner import ResumeError, environment, prepare_run_dir, train_chunks
+from hdmpjax.training.train import TrainConfig
+from hdmpjax.training.viapoint import DMPConfig
 
 METHODS = ("pibb", "cmaes")
 
@@ -54,9 +58,19 @@ class BlackBoxConfig:
     """RBFs per option and dim. Max error of theta0's reference to the demo (physics off):
     10: position 2.5 mm, gripper 0.12; 20: 0.26 mm, gripper 0.007; 30: 0.06 mm."""
     goal_std: float = 0.01
-    """Exploration std [m] of the goal positions (sigma = 1)."""
-    weight_std: float = 0.1
-    """Exploration std of the weights relative to the RMS of the option's position targets."""
+    """Exploration std [m] of the goal positions (sigma = 1) where ``goal_std_per_option`` is
+    empty."""
+    goal_std_per_option: tuple[float, ...] = (0.002, 0.03, 0.03, 0.002, 0.002)
+    """Per option (grasped, lifted, before shelf, release, destination) exploration std [m] of
+    its goal; empty: ``goal_std`` for all. The grasp, release and destination goals carry eq. 7's
+    point costs (10 per cm): 2 mm; the via-points 'lifted' and 'before shelf' none: 3 cm, so
+    the search can cut the corners (docs/BASELINES_CPU.md; with 1 cm everywhere neither method
+    improved on theta0)."""
+    sigma0: float = 1.0
+    """Initial step size in units of the exploration scales (PI^BB's and CMA-ES's)."""
+    weight_std: float = 0.02
+    """Exploration std of the weights relative to the RMS of the option's position targets
+    (0.1 made most exploring episodes miss the grasp / release by centimetres)."""
     eliteness: float = 10.0
     """PI^BB's h."""
     decay: float = 0.95
@@ -67,16 +81,30 @@ class BlackBoxConfig:
             raise ConfigError(f"blackbox.method must be one of {METHODS}, got {self.method!r}")
         if self.num_basis < 2:
             raise ConfigError(f"blackbox.num_basis must be >= 2, got {self.num_basis}")
-        for name in ("goal_std", "weight_std", "eliteness", "decay"):
+        for name in ("goal_std", "weight_std", "eliteness", "decay", "sigma0"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"blackbox.{name} must be > 0, got {getattr(self, name)}")
+        if any(not std >= 0 for std in self.goal_std_per_option):
+            raise ConfigError(
+                f"blackbox.goal_std_per_option must be >= 0, got {self.goal_std_per_option}"
+            )
 
 
 @dataclasses.dataclass(frozen=True)
 class PickPlaceBlackBoxConfig(PickPlaceConfig):
-    """``pickplace``'s task, env, seeds and budget, searched by ``blackbox``."""
+    """``pickplace``'s task, env, seeds and evaluation, searched by ``blackbox``."""
 
     blackbox: BlackBoxConfig = BlackBoxConfig()
+    dmp: DMPConfig = DMPConfig(formulation="rotated")
+    """'rotated' (f turned and stretched with the option's displacement, as the HRL's shortcut
+    runs use): moving the via-point goals shortens the path. Under 'unscaled' the forcing term
+    keeps the demo's absolute shape, moving a goal lengthens the path and PI^BB gained 0.3
+    (docs/BASELINES_CPU.md)."""
+    train: TrainConfig = TrainConfig(
+        num_envs=128, iterations=30, iterations_per_chunk=5, time_limit_s=420.0
+    )
+    """128 episodes per iteration x 30 iterations per seed; the time limit (compile included)
+    keeps a 5-seed MJX run on one H100 within ~8 minutes."""
 
 
 @struct.dataclass
@@ -91,16 +119,21 @@ def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray):
     ``chunk(states)`` over seeds as ``runner.train_chunks`` wants them, ``evaluate(z, keys)``
     runs the parameters ``z`` (seeds, P) greedily on keys (seeds, n, 2)."""
     bb = cfg.blackbox
+    if bb.goal_std_per_option and len(bb.goal_std_per_option) != len(cfg.task.segment_ends):
+        raise ConfigError(
+            f"blackbox.goal_std_per_option needs one std per option "
+            f"({len(cfg.task.segment_ends)}), got {bb.goal_std_per_option}"
+        )
     opts = rbf_options.fit_options(
         cfg.dmp.system(), demo, cfg.task.dt, cfg.task.segment_ends, cfg.dmp.min_amplitude,
-        bb.num_basis, bb.goal_std, bb.weight_std,
+        bb.num_basis, bb.goal_std_per_option or bb.goal_std, bb.weight_std,
     )  # fmt: skip
     plant = UR3PosePlant(UR3PickPlace(env_config(cfg))) if cfg.physics else None
     points = cfg.task.points(demo)
     unmeasured = {"on_shelf": jnp.nan, "finger_closure": jnp.zeros(()), "nonfinite": False}
     x0 = jnp.asarray(demo[0], jnp.float32)
     n = cfg.train.num_envs
-    opt = make_optimizer(bb.method, n, opts.theta0.shape[0], bb.eliteness, bb.decay)
+    opt = make_optimizer(bb.method, n, opts.theta0.shape[0], bb.eliteness, bb.decay, bb.sigma0)
 
     def reward_fn(t, x, xd, info):
         return cfg.task.reward_terms(points, t, x, xd, info)
