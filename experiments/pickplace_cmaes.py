@@ -2,11 +2,11 @@
 of ``pickplace``.
 
 The options' goal positions and RBF forcing weights are searched from the demo's fit, with
-``pickplace``'s env, reward (eq. 7) and evaluation, 128 episodes per iteration x 30 iterations,
-5 seeds, the 'rotated' DMP and wide via-point / narrow point-goal exploration
-(``hdmpjax.training.blackbox``; measured without physics in docs/BASELINES_CPU.md). Without a GPU and
-without ``--set`` overrides ``experiments/train.py`` runs ``CPU_PRESET``: a tiny run that
-shows the pipeline end to end; its numbers mean nothing.
+``pickplace``'s env, reward (eq. 7) and evaluation: 128 episodes per iteration x 30 iterations,
+5 seeds, the 'rotated' DMP, wide via-point / narrow point-goal exploration and
+CMA-ES's initial step sigma0 0.5 (``hdmpjax.training.blackbox``; measured without physics in
+docs/BASELINES_CPU.md). Without a GPU and without ``--set`` overrides ``experiments/train.py``
+runs ``CPU_PRESET``: a tiny run that shows the pipeline end to end; its numbers mean nothing.
 """
 
 from hdmpjax.training.blackbox import BlackBoxConfig, PickPlaceBlackBoxConfig
@@ -21,4 +21,4 @@ CPU_PRESET = [
 
 
 def config() -> PickPlaceBlackBoxConfig:
-    return PickPlaceBlackBoxConfig(blackbox=BlackBoxConfig(method="cmaes"))
+    return PickPlaceBlackBoxConfig(blackbox=BlackBoxConfig(method="cmaes", sigma0=0.5))

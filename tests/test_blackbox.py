@@ -22,10 +22,11 @@ ROOT = Path(__file__).resolve().parents[1]
 # (33 mm at most), so there is return to gain within a few iterations of 16 episodes. With 20
 # RBFs and no physics theta0 is 0.3 mm from the demo and sits in the cones of eq. 7's point
 # terms: every small step loses return there.
-# (unscaled, one goal std: the settings the numbers below were measured with.)
+# (unscaled, one goal std, h 10: the settings the numbers below were measured with.)
 SEARCH = ["physics=False", "blackbox.num_basis=4", "blackbox.weight_std=0.05",
           "blackbox.goal_std=0.005", "blackbox.goal_std_per_option=[]",
-          "dmp.formulation=unscaled", "train.num_envs=16", "train.iterations_per_chunk=5",
+          "dmp.formulation=unscaled", "blackbox.eliteness=10", "train.num_envs=16",
+          "train.iterations_per_chunk=5",
           "seeds=2"]  # fmt: skip
 
 
