@@ -103,10 +103,12 @@ class PickPlaceBlackBoxConfig(PickPlaceConfig):
     keeps the demo's absolute shape, moving a goal lengthens the path and PI^BB gained 0.3
     (docs/BASELINES_CPU.md)."""
     train: TrainConfig = TrainConfig(
-        num_envs=128, iterations=30, iterations_per_chunk=5, time_limit_s=420.0
+        num_envs=128, iterations=30, iterations_per_chunk=5, time_limit_s=360.0
     )
-    """128 episodes per iteration x 30 iterations per seed; the time limit (compile included)
-    keeps a 5-seed MJX run on one H100 within ~8 minutes."""
+    """128 episodes per iteration x 30 iterations per seed. The time limit (compile included)
+    keeps a 5-seed MJX run on one H100 within ~8 minutes with the final evaluation (estimated,
+    not measured: ~2 min compile + 19,200 episodes at 100-150 episodes/s fit in 360 s; at
+    < 80 episodes/s the search stops early, summary.json's ``iterations`` says where)."""
 
 
 @struct.dataclass
