@@ -18,6 +18,7 @@ CPU_PRESET = [
     "train.sub_updates=4",
     "train.meta_updates=4",
     "train.sub_buffer=4000",
+    "train.time_limit_s=0",
 ]
 
 

@@ -117,4 +117,5 @@ CPU = [
     "train.sub_updates=2",
     "train.meta_updates=2",
     "train.sub_buffer=2000",
+    "train.time_limit_s=0",
 ]

@@ -65,6 +65,10 @@ class HierarchyConfig:
     decision per option (5 in pick-and-place): the bootstrap adds the target critic's error at
     every one of them, while the return is measured exactly (its only noise the later options'
     exploration)."""
+    option_noise: tuple[float, ...] = ()
+    """Factors of ``meta_noise`` per option (empty: 1 for every option). Pick-and-place explores
+    its two via-points ("lifted", "before the shelf"), which eq. 7 does not tie to a point,
+    wider than the grasp, release and destination goals, which it does (10 per cm)."""
     split_exploration: bool = False
     """True: half of each iteration's exploring episodes explore the meta level only (the goal of
     one option, taking the options in turn, with the sub-controller greedy) and only they feed
@@ -169,7 +173,8 @@ class HierarchicalAgent(NamedTuple):
         meta_actor_obs, meta_obs = self.meta_obs(t, x, xd)
         if cfg.hierarchical:
             proposal = self.meta.act(state.meta, meta_actor_obs)
-            goal_noise = explore[k] * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
+            factor = 1.0 if not cfg.option_noise else jnp.asarray(cfg.option_noise)[k]
+            goal_noise = explore[k] * factor * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
             proposal = proposal + goal_noise
             proposal = self.meta.bound(proposal)
             if cfg.meta_dims >= 0:

@@ -57,34 +57,61 @@ class PickPlaceConfig(ViaPointConfig):
     """Track the DMP with the UR3 in MJX. False: the DMP's output is the pose, the object counts
     as held (G = 0) and success is not measured (NaN); a fast CPU study of eq. 7's path and
     goal terms only, not a result."""
-    max_contact_points: int = -1
-    """MJX contact cap of the env (hdmpjax.envs.PickPlaceConfig.max_contact_points; -1: none)."""
+    max_contact_points: int = 16
+    """MJX contact cap of the env (hdmpjax.envs.PickPlaceConfig.max_contact_points; -1: none):
+    16 keeps the open-loop placement and the friction grasp (docs/PHYSICS.md) at 1.7x the
+    uncapped step rate on the GPU; the H100 runs of session 8 used it."""
     eval_episodes: int = 32
     """Greedy evaluation episodes per seed after training (new PRNG keys)."""
     pretrain_iters: int = 100_000
     """Adam steps of actor pre-training: the 1350-step, 7-D demo needs more than the via-point's
     20k (at 20k the pre-trained DMP was up to 2 cm off; at 100k 1.9 cm max, the grasp 6 mm)."""
     task: PickPlaceTask = PickPlaceTask()
-    dmp: DMPConfig = DMPConfig()
+    dmp: DMPConfig = DMPConfig(formulation="rotated")
+    """``rotated``: f turned and stretched with the option's displacement, so that goals moved
+    towards the shortcut shorten the path (under ``unscaled`` every such move lengthened it;
+    docs/BENCHMARKS.md, the landscape study)."""
     goal_margin: float = 0.05
-    hierarchy: HierarchyConfig = HierarchyConfig(sub_noise=0.1, meta_noise=0.01)
+    hierarchy: HierarchyConfig = HierarchyConfig(
+        sub_noise=0.1,
+        meta_noise=0.01,
+        meta_dims=3,
+        meta_monte_carlo=True,
+        split_exploration=True,
+        option_noise=(1.0, 3.0, 3.0, 1.0, 1.0),
+    )
+    """The meta-controller picks goal positions (as the paper's V-C meta does); its critic learns
+    from Monte-Carlo option returns of episodes that move one goal with the rest greedy (see
+    ``HierarchyConfig``). With TD targets and both levels exploring at once its goal gradient
+    was 100-1000x off eq. 7's pull (docs/BENCHMARKS.md, session 10). The via-points (options
+    2 and 3) explore 3 cm, the goals that eq. 7 ties to points 1 cm."""
     sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
-    meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64, prior_weight=5.0, normalize_q=True)
+    meta: DDPGConfig = DDPGConfig(
+        actor_lr=3e-4, batch_size=64, prior_weight=20.0, normalize_q=True, residual_critic=True
+    )
     """Both actors are held near their pre-trained outputs, with the Q term scaled by 1/mean|Q|
-    (TD3+BC): a dropped object costs -270 (50 G(t)) against returns of -0.14, and with the
+    (TD3+BC): a dropped object costs 50 per second of G(t) against returns of -36, and with the
     unscaled term one such exploring episode made the meta critic's Q jump and the grasp goal
-    move 6-24 cm (success 1 -> 0 at iteration 4); with plain DPG the first meta update moved it
-    18 cm. With these values the placement held over 12 iterations and the final evaluation (CPU,
-    1 seed, docs/BENCHMARKS.md); meta prior 2.0 let the grasp goal drift past 2 cm."""
+    move 6-24 cm. The meta-critic sees the goal as its offset from the pre-trained one
+    (``residual_critic``: standardised by the centimetre exploration, not by the goals' spread
+    over the options), and prior 20 holds the grasp and release goals while the critic's
+    gradient moves them (prior 5: a larger first-update dip; CPU study in docs/BENCHMARKS.md)."""
     train: TrainConfig = TrainConfig(
-        num_envs=512,
+        num_envs=128,
         iterations=30,
         iterations_per_chunk=5,
         sub_updates=64,
         meta_updates=32,
         actor_delay=5,
         sub_buffer=700_000,
+        meta_buffer=1_600,
+        time_limit_s=420.0,
     )
+    """128 episodes per iteration and seed (5 seeds: 640 in one batch), 30 iterations, within
+    420 s of pre-training + compile + training on one H100, so the whole run with its
+    evaluation ends within 10 minutes. The meta buffer holds the last 5 iterations' option
+    returns (64 meta episodes x 5 options each): Monte-Carlo returns of older greedy policies
+    go stale."""
 
 
 def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
