@@ -14,8 +14,7 @@ reinforcement learning"; as in dmpbbo's ``UpdaterMean`` with exponential weighti
     w_i  = exp(h (R_i - max_j R_j) / (max_j R_j - min_j R_j + 1e-12)) / sum_j (...)
     theta <- theta + sum_i w_i eps_i,   Sigma <- decay^2 Sigma
 
-with eliteness ``h`` (10 here, 50 in ``pickplace_pibb``) and ``Sigma = sigma^2 diag(scale^2)``
-(``sigma <- decay sigma``).
+with eliteness ``h`` (10) and ``Sigma = sigma^2 diag(scale^2)`` (``sigma <- decay sigma``).
 
 CMA-ES (Hansen 2016, arXiv:1604.00772) is ``evosax.algorithms.CMA_ES`` (evosax 0.3.2, which
 minimises: it is told ``-R``), initialised at ``z = 0`` with ``std_init = sigma0``.

@@ -12,12 +12,12 @@ Measured without physics (CPU, eq. 7 in cm, 2 seeds, docs/BASELINES_CPU.md): wit
 std, weight std 0.1 and the 'unscaled' DMP (512 episodes x 30 iterations) theta0's greedy return
 -27.46 became -28.77 (PI^BB) and -31.04 (CMA-ES): the demo's fit (0.26 mm off the demo) sits at
 the tips of the cones of eq. 7's point terms (|x - x_grasp| etc., 10 return per cm). The
-defaults (the 'rotated' DMP, goal stds 2 mm at the grasp / release / destination and 5 cm at the
-two via-points, weight std 0.02, PI^BB's h 50, CMA-ES's sigma0 0.5, 128 episodes x 30
-iterations) cut the corners: PI^BB -27.46 -> -16.66 / -16.60 (path 1.304 -> 0.983 m), CMA-ES
--> -18.65 / -18.14 (1.033 m), grasp and release within 0.5 mm. With MJX physics theta0 was
-tracked to 0.9 mm and placed the cylinder (CPU preset, 1 episode); the shortened paths are not
-checked with physics yet.
+defaults (the 'rotated' DMP, goal stds 2 mm at the grasp / release / destination and 3 cm at the
+two via-points, weight std 0.02, PI^BB's h 10, CMA-ES's sigma0 0.5, 128 episodes x 30
+iterations) cut the corners: PI^BB -27.46 -> -21.2..-22.3 (5 seeds, path 1.304 -> 1.154 m),
+CMA-ES -> -20.1..-20.8 (1.107 m), grasp and release within 0.3 mm. Under MJX (CPU, 1 episode,
+seed 0's mean) both placed the object: -22.77 (PI^BB), -20.84 (CMA-ES), theta0 -28.43 (tracked
+to 0.45 mm). h 50 with 5 cm via-point stds reached -16.6 without physics but failed under MJX.
 """
 
 from __future__ import annotations
@@ -61,20 +61,23 @@ class BlackBoxConfig:
     goal_std: float = 0.01
     """Exploration std [m] of the goal positions (sigma = 1) where ``goal_std_per_option`` is
     empty."""
-    goal_std_per_option: tuple[float, ...] = (0.002, 0.05, 0.05, 0.002, 0.002)
+    goal_std_per_option: tuple[float, ...] = (0.002, 0.03, 0.03, 0.002, 0.002)
     """Per option (grasped, lifted, before shelf, release, destination) exploration std [m] of
     its goal; empty: ``goal_std`` for all. The grasp, release and destination goals carry eq. 7's
-    point costs (10 per cm): 2 mm; the via-points 'lifted' and 'before shelf' none: 5 cm, so
-    the search can cut the corners (docs/BASELINES_CPU.md: 3 cm gained less, 8 cm the same;
-    with 1 cm everywhere neither method improved on theta0)."""
+    point costs (10 per cm): 2 mm; the via-points 'lifted' and 'before shelf' none: 3 cm, so
+    the search can cut the corners (docs/BASELINES_CPU.md; with 1 cm everywhere neither method
+    improved on theta0). 5 cm (with h 50) gained more without physics, but its mean moved the
+    'before shelf' goal 23 cm and failed under MJX (tracked 15 cm off, not placed); 3 cm with
+    h 10 placed the object under MJX with the shorter path."""
     sigma0: float = 1.0
     """Initial step size in units of the exploration scales (PI^BB's and CMA-ES's;
     ``pickplace_cmaes`` uses 0.5: 0.25 and 1 gained less, 2 much less)."""
     weight_std: float = 0.02
     """Exploration std of the weights relative to the RMS of the option's position targets
     (0.1 made most exploring episodes miss the grasp / release by centimetres)."""
-    eliteness: float = 50.0
-    """PI^BB's h (5, 10, 20 gained less; 100 the same)."""
+    eliteness: float = 10.0
+    """PI^BB's h (without physics 20 and 50 gained more, but moved the via-points further than
+    the UR3 tracks: docs/BASELINES_CPU.md)."""
     decay: float = 0.95
     """PI^BB's exploration decay per iteration (std; Sigma <- decay^2 Sigma)."""
 
