@@ -7,6 +7,8 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -189,8 +191,11 @@ def _parse_row(path: Path, lineno: int, header: list[str], row: list[str]) -> li
 
 
 def _read_csv(path: Path) -> Demonstration:
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
+    try:
+        with path.open(newline="") as f:
+            rows = list(csv.reader(f))
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise DemoError(f"{path}: not a readable CSV file ({e})") from None
     header = [c.strip() for c in rows[0]] if rows else []
     _check_names(path, header, CSV_COLUMNS, "column")
     pos_cols = [c for c in POSITION_COLUMNS if c in header]
@@ -211,11 +216,16 @@ def _read_csv(path: Path) -> Demonstration:
 
 
 def _read_npz(path: Path) -> Demonstration:
+    unreadable = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
+    unreadable += (NotImplementedError, RuntimeError, OverflowError, MemoryError)  # zip flags
     try:
-        with np.load(path, allow_pickle=False) as npz:
+        loaded = np.load(path, allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):  # a bare .npy array
+            raise ValueError("a single array, not an archive of named arrays")
+        with loaded as npz:
             arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError) as e:
-        raise DemoError(f"{path}: not a readable .npz file ({e})") from None
+    except unreadable as e:  # random or damaged bytes: zip, CRC, header or decompression errors
+        raise DemoError(f"{path}: not a readable .npz file ({type(e).__name__}: {e})") from None
     _check_names(path, list(arrays), NPZ_KEYS, "key")
     return from_arrays(**arrays)
 

@@ -48,14 +48,17 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
 
 
 def _read_rows(path: Path) -> tuple[list[str], list[list[str]]]:
-    text = path.read_text()
-    lines = [line for line in text.splitlines() if line.strip()]
-    if not lines:
-        raise DemoError(f"{path}: empty file")
-    delimiter = "," if "," in lines[0] else None
-    split = (lambda s: next(csv.reader([s]))) if delimiter else str.split
-    header = [h.strip() for h in split(lines[0])]
-    return header, [split(line) for line in lines[1:]]
+    try:
+        text = path.read_text()
+        lines = [line for line in text.splitlines() if line.strip()]
+        if not lines:
+            raise DemoError(f"{path}: empty file")
+        delimiter = "," if "," in lines[0] else None
+        split = (lambda s: next(csv.reader([s]), [])) if delimiter else str.split
+        header = [h.strip() for h in split(lines[0])]
+        return header, [split(line) for line in lines[1:]]
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise DemoError(f"{path}: not a readable CSV file ({e})") from None
 
 
 def load_rtde_csv(
