@@ -50,7 +50,9 @@ def main(argv: list[str] | None = None) -> None:
     report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, args.seed)
     report["seed"] = args.seed
     report["checkpoint"] = args.checkpoint
-    (args.run / "eval.json").write_text(json.dumps(report, indent=2))
+    from hdmpjax.training import rundir
+
+    rundir.write_json(args.run / "eval.json", report)  # atomic: a crash keeps the old eval.json
     print(json.dumps(report, indent=1))
     print(f"wrote {args.run / 'eval.json'}")
 

@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from hdmpjax.training import rundir  # noqa: E402
+
 
 def plot_viapoint(run: Path) -> list[Path]:
     """Fig. 3: demonstration, HRL and flat trajectories and the via-points; learning curves."""
@@ -63,7 +65,7 @@ def plot_viapoint(run: Path) -> list[Path]:
 def _save(fig, out: Path) -> Path:
     """Lays out ``fig``, writes it to ``out`` (120 dpi) and closes it."""
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    rundir.savefig(fig, out, dpi=120)  # atomic
     plt.close(fig)
     return out
 

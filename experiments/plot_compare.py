@@ -24,6 +24,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from hdmpjax.training import rundir  # noqa: E402
+
 PANELS = (("eval_return", "greedy return"), ("path_length", "path length [m]"),
           ("success", "success"))  # fmt: skip
 
@@ -94,7 +96,7 @@ def plot(lines: list[dict], out: Path) -> Path:
         axes[1, col].set_xlabel("training wall time [s]")
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    rundir.savefig(fig, out, dpi=120)  # atomic
     plt.close(fig)
     return out
 

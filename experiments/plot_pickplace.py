@@ -12,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from hdmpjax.training import rundir  # noqa: E402
+
 RATE_HZ = 125.0
 
 
@@ -31,7 +33,7 @@ def _against_time(run: Path, name: str, columns: slice, labels, title: str, data
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
     out = run / f"{name}.png"
-    fig.savefig(out, dpi=120)
+    rundir.savefig(fig, out, dpi=120)  # atomic
     plt.close(fig)
     return out
 
@@ -57,7 +59,7 @@ def _curves(run: Path) -> Path:
         ax.legend(fontsize=8)
     fig.tight_layout()
     out = run / "curves_success_return.png"
-    fig.savefig(out, dpi=120)
+    rundir.savefig(fig, out, dpi=120)  # atomic
     plt.close(fig)
     return out
 
@@ -80,7 +82,7 @@ def plot_pickplace(run: Path) -> list[Path]:
     ax.set_title(f"Pick-and-place case {summary['case']} (Fig. 8): success {rate:.0%}")
     fig.tight_layout()
     out = [run / "fig8_trajectory.png"]
-    fig.savefig(out[0], dpi=120)
+    rundir.savefig(fig, out[0], dpi=120)  # atomic
     plt.close(fig)
     out.append(
         _against_time(

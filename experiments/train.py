@@ -67,15 +67,17 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_args(argv)
 
-    from hdmpjax.overrides import ConfigError, apply_overrides
+    from hdmpjax.overrides import ConfigError, apply_overrides, to_dict
     from hdmpjax.robot.reach import UnreachableGoal
-    from hdmpjax.training import blackbox, generalize, pickplace, reach, runner
+    from hdmpjax.training import blackbox, generalize, pickplace, reach, rundir, runner
 
+    extra: list[str] = []
     if args.resume is not None:
         record = args.resume / "run.json"
         if not record.exists():
             sys.exit(f"error: cannot resume {args.resume}: it has no run.json")
         saved = json.loads(record.read_text())
+        extra = args.overrides  # checked below: a resume never ignores --set silently
         args.exp, args.overrides, args.out = saved["experiment"], saved["overrides"], args.resume
     if args.exp is None:
         parser.error("name an experiment or --resume RUN")
@@ -91,26 +93,42 @@ def main(argv: list[str] | None = None) -> None:
         args.overrides = list(preset)
     try:
         cfg = apply_overrides(cfg, args.overrides)
+        changed = apply_overrides(cfg, extra) if extra else cfg
     except ConfigError as err:
         sys.exit(f"error: {err}")
     out = args.out or Path("runs") / f"{args.exp}-{time.strftime('%Y%m%d-%H%M%S')}"
     resume = args.resume is not None
-    if not resume:
-        out.mkdir(parents=True, exist_ok=True)
-        record = {"experiment": args.exp, "overrides": args.overrides}
-        (out / "run.json").write_text(json.dumps(record))
+    if extra:
+        diff = rundir.config_differences(
+            json.loads(json.dumps(to_dict(cfg))), json.loads(json.dumps(to_dict(changed)))
+        )
+        if diff:
+            sys.exit(
+                f"error: cannot resume {out} with --set: a resumed run keeps the config it was "
+                f"started with, and this would change {'; '.join(diff)} (start a new --out)"
+            )
     modules = {"run_reach": reach, "run_generalize": generalize, "run_pickplace": pickplace}
     modules["run_blackbox"] = blackbox
     module = modules.get(RUNNERS[args.exp], runner)
     if resume and RUNNERS[args.exp] not in RESUMABLE:
         sys.exit(f"error: --resume is implemented for viapoint and pickplace, not {args.exp}")
+    try:  # the gate: nothing in an existing --out is written before the run is accepted
+        record = None if resume else {"experiment": args.exp, "overrides": args.overrides}
+        runner.prepare_run_dir(cfg, out, resume, record)
+    except rundir.RunDirError as err:
+        sys.exit(f"error: {err}")
     try:
         if RUNNERS[args.exp] in RESUMABLE:
             summary = getattr(module, RUNNERS[args.exp])(cfg, out, resume=resume)
         else:
             summary = getattr(module, RUNNERS[args.exp])(cfg, out)
-    except (runner.ResumeError, UnreachableGoal) as err:
+    except runner.Interrupted as stop:
+        print(f"{stop}; resume with: hdmpjax train --resume {out}", file=sys.stderr, flush=True)
+        sys.exit(stop.exit_code)
+    except (rundir.RunDirError, UnreachableGoal) as err:
         sys.exit(f"error: {err}")
+    except OSError as err:  # a full disk or a file system gone read-only mid-run
+        sys.exit(f"error: {rundir.describe(err, out)}")
     import plot
 
     figures = plot.plot_run(out)

@@ -1,7 +1,10 @@
-"""A via-point run killed with SIGKILL mid-way and resumed ends bit-identical to an unbroken one."""
+"""A via-point run killed with SIGKILL or stopped by SIGTERM mid-way, or whose newest
+checkpoint was damaged, and resumed ends bit-identical to an unbroken one (issue 20)."""
 
+import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -29,36 +32,102 @@ ARGS = ["viapoint", *[a for s in SETS for a in ("--set", s)]]
 ENV = {**os.environ, "JAX_PLATFORMS": "cpu"}
 
 
-def train(*args: str) -> None:
+def train(*args: str) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "experiments/train.py", *args]
-    subprocess.run(cmd, cwd=ROOT, env=ENV, check=True, timeout=600, capture_output=True)
+    return subprocess.run(
+        cmd, cwd=ROOT, env=ENV, check=True, timeout=600, capture_output=True, text=True
+    )
 
 
-def test_sigkill_then_resume_is_bit_identical(tmp_path):
-    full, broken = tmp_path / "full", tmp_path / "broken"
-    train(*ARGS, "--out", str(full))
-    proc = subprocess.Popen(
-        [sys.executable, "experiments/train.py", *ARGS, "--out", str(broken)],
+@pytest.fixture(scope="module")
+def full(tmp_path_factory):
+    """The unbroken run every broken-and-resumed one must reproduce."""
+    out = tmp_path_factory.mktemp("full") / "run"
+    train(*ARGS, "--out", str(out))
+    return out
+
+
+def assert_same_run(a: Path, b: Path) -> None:
+    ta, tb = np.load(a / "trajectories.npz"), np.load(b / "trajectories.npz")
+    for key in ta.files:
+        np.testing.assert_array_equal(ta[key], tb[key], err_msg=key)
+    assert (a / "metrics.csv").read_text() == (b / "metrics.csv").read_text()
+    sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    for agent in ("hrl", "flat"):
+        assert sa[agent]["via1_dist_m"] == sb[agent]["via1_dist_m"]
+        assert sa[agent]["return"] == sb[agent]["return"]
+    for agent in ("hrl", "flat"):
+        best = f"checkpoints/{agent}_best.json"
+        assert (a / best).read_text() == (b / best).read_text()
+
+
+def start(out: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "experiments/train.py", *ARGS, "--out", str(out)],
         cwd=ROOT,
         env=ENV,
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
     )
-    step = broken / "checkpoints" / "hrl" / "2"  # orbax renames a step dir into place when done
+
+
+def wait_for(proc: subprocess.Popen, path: Path) -> None:
     deadline = time.time() + 600
-    while not step.exists() and proc.poll() is None and time.time() < deadline:
+    while not path.exists() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.05)
-    assert proc.poll() is None, "the run finished before it could be killed"
+    assert proc.poll() is None, "the run finished before it could be stopped"
+
+
+def test_sigkill_then_resume_is_bit_identical(tmp_path, full):
+    broken = tmp_path / "broken"
+    proc = start(broken)
+    wait_for(proc, broken / "checkpoints" / "hrl" / "2")  # orbax renames a step dir when done
     proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    proc.communicate()
     assert not (broken / "summary.json").exists()
     train("--resume", str(broken))
-    a, b = np.load(full / "trajectories.npz"), np.load(broken / "trajectories.npz")
-    for key in a.files:
-        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
-    assert (full / "metrics.csv").read_text() == (broken / "metrics.csv").read_text()
-    sa, sb = (json.loads((d / "summary.json").read_text()) for d in (full, broken))
-    assert sa["hrl"]["via1_dist_m"] == sb["hrl"]["via1_dist_m"]
+    assert_same_run(full, broken)
+
+
+def test_sigterm_checkpoints_the_finished_chunk_exits_143_and_resumes_identically(tmp_path, full):
+    broken = tmp_path / "broken"
+    proc = start(broken)
+    wait_for(proc, broken / "checkpoints" / "hrl" / "1")
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 143, err
+    assert "SIGTERM" in err and f"resume with: hdmpjax train --resume {broken}" in err
+    assert "Traceback" not in err
+    assert not (broken / "summary.json").exists()
+    rows = list(csv.DictReader((broken / "metrics.csv").open()))
+    for agent in ("hrl", "flat"):
+        folder = broken / "checkpoints" / agent
+        steps = (
+            [int(p.name) for p in folder.iterdir() if p.name.isdigit()] if folder.exists() else []
+        )
+        logged = [int(r["iteration"]) for r in rows if r["agent"] == agent]
+        # the chunk in flight at the signal was finished, logged and checkpointed: nothing lost
+        assert max(logged, default=-1) + 1 == max(steps, default=0), agent
+    train("--resume", str(broken))
+    assert_same_run(full, broken)
+
+
+def test_overwritten_checkpoint_bytes_fall_back_a_step_and_resume_identically(tmp_path, full):
+    broken = tmp_path / "broken"
+    shutil.copytree(full, broken)
+    (broken / "summary.json").unlink()
+    (broken / "trajectories.npz").unlink()
+    step = broken / "checkpoints" / "flat" / "4"  # the last agent's final step: CSV order kept
+    big = max((p for p in step.rglob("*") if p.is_file()), key=lambda p: p.stat().st_size)
+    data = bytearray(big.read_bytes())
+    data[len(data) // 2 : len(data) // 2 + 64] = bytes(range(64))
+    big.write_bytes(bytes(data))
+    err = train("--resume", str(broken)).stderr
+    assert f"checkpoint {step} unreadable" in err, err
+    assert (step.parent / "4.unreadable").is_dir() and (step.parent / "4").is_dir()  # redone
+    assert "took over the stale lock" in err  # the copied run.lock names a dead process
+    assert_same_run(full, broken)
 
 
 def test_resume_refuses_a_run_with_another_config(tmp_path):
@@ -68,4 +137,4 @@ def test_resume_refuses_a_run_with_another_config(tmp_path):
     (run / "config.json").write_text(json.dumps({"seeds": 99}))
     with pytest.raises(subprocess.CalledProcessError) as err:
         train("--resume", str(run))
-    assert b"differs from this config" in err.value.stderr
+    assert "differs from this config" in err.value.stderr

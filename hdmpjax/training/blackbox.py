@@ -23,7 +23,6 @@ to 0.45 mm). h 50 with 5 cm via-point stds reached -16.6 without physics but fai
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -40,6 +39,7 @@ from hdmpjax.rl import rbf_options
 from hdmpjax.rl.blackbox import make_optimizer
 from hdmpjax.tasks.ur3_plant import UR3PosePlant
 from hdmpjax.tasks.via_point import path_length
+from hdmpjax.training import rundir
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config, evaluate_policy
 from hdmpjax.training.runner import ResumeError, environment, prepare_run_dir, train_chunks
@@ -269,7 +269,7 @@ def run_blackbox(cfg: PickPlaceBlackBoxConfig, out: Path, resume: bool = False) 
         "wall_s": time.time() - start,
         "train_episodes_per_s": episodes * cfg.seeds / train_s,
     }
-    np.savez(
+    rundir.savez(
         out / "trajectories.npz",
         demo=demo,
         initial=first0["learned"],
@@ -277,5 +277,5 @@ def run_blackbox(cfg: PickPlaceBlackBoxConfig, out: Path, resume: bool = False) 
         initial_reference=first0["learned_reference"],
         **first,
     )
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    rundir.write_json(out / "summary.json", summary)
     return summary

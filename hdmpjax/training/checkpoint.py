@@ -2,26 +2,93 @@
 
 from __future__ import annotations
 
+import errno
+import hashlib
+import json
+import os
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
 
 import jax
+import numpy as np
 import orbax.checkpoint as ocp
+
+from hdmpjax.training import rundir
+
+CHECKSUM = "hdmpjax_sha256.json"
+"""Inside each step folder: the sha256 of the saved arrays, written at save, checked at restore."""
+
+
+def checksum(state: Any) -> str:
+    """sha256 over the dtype, shape and bytes of every leaf of ``state`` (in tree order)."""
+    digest = hashlib.sha256()
+    for leaf in jax.tree_util.tree_leaves(jax.device_get(state)):
+        a = np.asarray(leaf)
+        digest.update(f"{a.dtype}{a.shape}".encode())
+        digest.update(np.ascontiguousarray(a).tobytes())
+    return digest.hexdigest()
+
+
+def nbytes(state: Any) -> int:
+    """Bytes of the arrays of ``state`` (arrays or ``jax.ShapeDtypeStruct``s): about one
+    checkpoint's size on disk."""
+    leaves = jax.tree_util.tree_leaves(state)
+    return int(sum(np.prod(x.shape, dtype=np.int64) * np.dtype(x.dtype).itemsize for x in leaves))
+
+
+def _os_error(err: BaseException | None) -> OSError | None:
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, OSError):
+            return err
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return None
 
 
 def save(directory: str | Path, step: int, state: Any, keep: int = 3) -> Path:
     """Writes ``state`` (any pytree of arrays) as step ``step``; keeps the last ``keep`` steps.
 
     Orbax writes into a temporary folder and renames it when complete, so a process killed
-    mid-write leaves the previous step intact.
+    mid-write leaves the previous step intact. The step folder then gets ``CHECKSUM`` (the
+    arrays' sha256), which ``restore`` verifies. A failed write (a full disk: orbax raises from
+    its event loop) is raised as an ``OSError`` naming the step folder and the cause.
     """
     directory = Path(directory).absolute()
+    state = jax.device_get(state)
     options = ocp.CheckpointManagerOptions(max_to_keep=keep, create=True)
-    with ocp.CheckpointManager(directory, options=options) as manager:
-        manager.save(step, args=ocp.args.StandardSave(jax.device_get(state)))
-        manager.wait_until_finished()
+    try:
+        with ocp.CheckpointManager(directory, options=options) as manager:
+            manager.save(step, args=ocp.args.StandardSave(state))
+            manager.wait_until_finished()
+        record = json.dumps({"sha256": checksum(state)})
+        rundir.write_text(directory / str(step) / CHECKSUM, record)
+    except Exception as err:
+        cause = _os_error(err)
+        if cause is None and shutil.disk_usage(directory.parent).free < nbytes(state):
+            cause = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        if cause is None:
+            raise
+        raise OSError(
+            cause.errno,
+            f"{cause.strerror or cause} (a checkpoint needs about {nbytes(state)} bytes)",
+            str(directory / str(step)),
+        ) from err
     return directory / str(step)
+
+
+def clean_temporary(directory: str | Path) -> list[Path]:
+    """Removes the ``*.orbax-checkpoint-tmp*`` folders that killed saves leave in ``directory``
+    (no live process writes there: the run directory's lock is held); returns them."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    stale = sorted(directory.glob("*.orbax-checkpoint-tmp*"))
+    for path in stale:
+        shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink()
+    return stale
 
 
 def latest_step(directory: str | Path) -> int | None:
@@ -45,6 +112,7 @@ def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int,
         for step in steps:
             try:
                 state = manager.restore(step, args=ocp.args.StandardRestore(abstract))
+                _verify(directory / str(step), state)
             except Exception as err:  # orbax / tensorstore raise many types for a bad file
                 first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
                 errors.append(f"step {step}: {type(err).__name__}: {first}")
@@ -54,6 +122,22 @@ def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int,
                 continue
             return step, state, unreadable
     raise CheckpointError(f"no readable checkpoint in {directory}: " + "; ".join(errors))
+
+
+def _verify(folder: Path, state: Any) -> None:
+    """``CheckpointError`` when ``state`` does not match the step's recorded checksum, or its
+    parameters (``state.agent`` where there is one) are not finite. A step without a checksum
+    file (written before checksums, or killed between orbax's rename and the record) is
+    checked for finiteness only."""
+    record = folder / CHECKSUM
+    if record.exists():
+        if json.loads(record.read_text())["sha256"] != checksum(state):
+            raise CheckpointError("checksum mismatch: its files changed after they were written")
+    params = getattr(state, "agent", None)
+    for leaf in jax.tree_util.tree_leaves(params):
+        a = np.asarray(leaf)
+        if np.issubdtype(a.dtype, np.floating) and not np.isfinite(a).all():
+            raise CheckpointError("non-finite parameters")
 
 
 def _steps(directory: str | Path) -> tuple[Path, list[int]]:
@@ -80,8 +164,11 @@ def restore(directory: str | Path, like: Any, step: int | None = None) -> Any:
 
 
 def restored_step(directory: str | Path, like: Any) -> tuple[int, Any]:
-    """(step, state) of the newest readable checkpoint, for resuming: newer unreadable steps are
-    renamed ``<step>.unreadable`` (kept for inspection, out of the way of the next save)."""
+    """(step, state) of the newest readable checkpoint, for resuming: newer unreadable steps
+    (truncated, failing their checksum, non-finite parameters) are renamed
+    ``<step>.unreadable`` (kept for inspection, out of the way of the next save); the temporary
+    folders of killed saves are removed first."""
+    clean_temporary(directory)
     directory, steps = _steps(directory)
     step, state, unreadable = _newest_readable(directory, like, steps)
     for bad in unreadable:

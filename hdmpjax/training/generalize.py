@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import json
 import time
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 from hdmpjax.robot.reach import check_reachable
 from hdmpjax.tasks.reach import ReachTask
 from hdmpjax.tasks.ur3_plant import make_plant
+from hdmpjax.training import rundir
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.reach import DEMOS, ReachConfig
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
@@ -110,6 +110,6 @@ def run_generalize(cfg: GeneralizeConfig, out: Path) -> dict:
     summary["episodes_per_s"] = (
         summary["iterations"] * cfg.train.num_envs * lanes.seeds / summary["wall_s"]
     )
-    np.savez(out / "trajectories.npz", **paths)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    rundir.savez(out / "trajectories.npz", **paths)
+    rundir.write_json(out / "summary.json", summary)
     return summary

@@ -6,12 +6,14 @@ They take device_get'd values only.
 from __future__ import annotations
 
 import csv
+import io
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from hdmpjax.training import rundir
 from hdmpjax.training.tensorboard import EventWriter
 
 
@@ -46,8 +48,7 @@ class CSVLog:
         with self.path.open() as fh:
             rows = list(csv.reader(fh))
         keep = [r for r in rows[1:] if not (r[1] == agent and int(r[0]) >= iteration)]
-        with self.path.open("w", newline="") as fh:
-            csv.writer(fh).writerows([rows[0], *keep])
+        rundir.atomic_write(self.path, lambda fh: csv.writer(fh).writerows([rows[0], *keep]))
 
     def write(self, agent: str, first_iteration: int, metrics: dict[str, np.ndarray]) -> None:
         """``metrics`` leaves have shape (seeds, iterations)."""
@@ -62,14 +63,21 @@ class CSVLog:
         nan = np.full((seeds, iterations), np.nan)
         given = sorted(metrics)
         metrics = {n: metrics.get(n, nan) for n in names}
-        with self.path.open("a", newline="") as fh:
-            writer = csv.writer(fh)
-            if new:
-                writer.writerow(self._fields)
-            for i in range(iterations):
-                for s in range(seeds):
-                    values = [f"{float(metrics[n][s, i]):.6g}" for n in names]
-                    writer.writerow([first_iteration + i, agent, s, *values])
+        text = io.StringIO()
+        writer = csv.writer(text)
+        if new:
+            writer.writerow(self._fields)
+        for i in range(iterations):
+            for s in range(seeds):
+                values = [f"{float(metrics[n][s, i]):.6g}" for n in names]
+                writer.writerow([first_iteration + i, agent, s, *values])
+        before = ""
+        if self.path.exists() and not new:
+            with self.path.open(newline="") as fh:
+                before = fh.read()
+        # the whole file is rewritten through a temporary name: a crash or a full disk keeps
+        # the previous rows, never half a row (the file is a few rows per iteration and seed)
+        rundir.atomic_write(self.path, lambda fh: fh.write(before + text.getvalue()))
         if self.tensorboard_dir is None:
             return
         for s in range(seeds):

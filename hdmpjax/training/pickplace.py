@@ -11,7 +11,6 @@ measured for the greedy policy on ``eval_episodes`` new episodes per seed.
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from pathlib import Path
 
@@ -27,7 +26,7 @@ from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import UR3PosePlant, pose_reference
 from hdmpjax.tasks.via_point import path_length
-from hdmpjax.training import checkpoint
+from hdmpjax.training import checkpoint, rundir
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import (
     best_directory,
@@ -192,8 +191,8 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict
         "wall_s": time.time() - start,
         "train_episodes_per_s": trained["iterations"] * cfg.train.num_envs * cfg.seeds / train_s,
     }
-    np.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, **first)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    rundir.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, **first)
+    rundir.write_json(out / "summary.json", summary)
     return summary
 
 

@@ -8,7 +8,6 @@ the reward (eq. 5) is computed on the TCP that the physics measures.
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from pathlib import Path
 
@@ -21,6 +20,7 @@ from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
 from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.tasks.via_point import path_length
+from hdmpjax.training import rundir
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
 from hdmpjax.training.train import TrainConfig
@@ -92,6 +92,6 @@ def run_reach(cfg: ReachConfig, out: Path) -> dict:
         "wall_s": time.time() - start,
         "episodes_per_s": trained["iterations"] * cfg.train.num_envs * cfg.seeds / train_s,
     }
-    np.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, learned=learned)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    rundir.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, learned=learned)
+    rundir.write_json(out / "summary.json", summary)
     return summary

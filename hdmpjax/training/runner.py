@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import platform
+import signal
+import sys
+import threading
 import time
 from pathlib import Path
 
@@ -13,7 +16,7 @@ import numpy as np
 from hdmpjax.demo.generators import viapoint_line
 from hdmpjax.overrides import to_dict
 from hdmpjax.tasks.via_point import path_length
-from hdmpjax.training import checkpoint
+from hdmpjax.training import checkpoint, rundir
 from hdmpjax.training.logging import CSVLog, Progress
 from hdmpjax.training.viapoint import ViaPointConfig, make_run
 
@@ -35,24 +38,15 @@ def environment() -> dict:
     }
 
 
-class ResumeError(ValueError):
+class ResumeError(rundir.RunDirError):
     """A run directory cannot be resumed (missing, or written with another config)."""
 
 
-def prepare_run_dir(cfg, out: Path, resume: bool) -> None:
-    """Writes ``config.json``; on resume checks it equals ``cfg`` instead."""
-    text = json.dumps(to_dict(cfg), indent=2)
-    if resume:
-        saved = out / "config.json"
-        if not saved.exists():
-            raise ResumeError(f"cannot resume {out}: it has no config.json")
-        if json.loads(saved.read_text()) != json.loads(text):
-            raise ResumeError(f"cannot resume {out}: its config.json differs from this config")
-        return
-    if (out / "checkpoints").exists():
-        raise ResumeError(f"{out} already holds a run: resume it or choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(text)
+def prepare_run_dir(cfg, out: Path, resume: bool, record: dict | None = None) -> None:
+    """``rundir.accept``: refuses a directory in use or holding another run (on resume: one
+    written with another config) before writing anything in it, takes its lock, and writes
+    ``config.json`` (and ``run.json`` from ``record``)."""
+    rundir.accept(out, to_dict(cfg), resume, record)
 
 
 def best_directory(root: Path, name: str) -> Path:
@@ -77,9 +71,7 @@ class Best:
         if not value > self.value:  # NaN never becomes the best
             return
         checkpoint.save(self.directory, step, states, keep=1)
-        tmp = self.record.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"step": step, "eval_return": value}))
-        tmp.replace(self.record)  # atomic: a killed write leaves the old record
+        rundir.write_json(self.record, {"step": step, "eval_return": value}, indent=None)
         self.value = value
 
 
@@ -90,15 +82,23 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
     dropped, so a run killed at any point continues bit-identically (the PRNG key is carried).
     """
     started = time.time()  # train.time_limit_s counts pre-training and compile too
+    stop = Stop.install()
+    stop.check(name, 0, None)  # a signal during an earlier agent's evaluation
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
+    directory = out / "checkpoints" / name
+    # before pre-training: room for the next and the best checkpoint of this state's size
+    rundir.check_space(out, checkpoint.nbytes(jax.eval_shape(init, keys)[0]))
     states, pre_losses, pre_positions = jax.block_until_ready(init(keys))
     print(f"[{name}] pre-trained and initialised in {time.time() - started:.0f} s", flush=True)
-    directory = out / "checkpoints" / name
     done = 0
     if resume:
+        for folder in (directory, best_directory(out / "checkpoints", name)):
+            for path in checkpoint.clean_temporary(folder):
+                print(f"[{name}] removed {path}, left by a killed save", flush=True)
         if checkpoint.latest_step(directory) is not None:
             done, states = checkpoint.restored_step(directory, states)
         log.drop_after(name, done)  # rows of a chunk logged but not checkpointed are redone
+    stop.check(name, done, directory)
     best = Best(out / "checkpoints", name)
     progress = Progress(cfg.train.iterations, name)
     chunk, compile_s = compiled(chunk, states)
@@ -121,7 +121,57 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
         checkpoint.save(directory, done, states, keep=cfg.train.keep_checkpoints)
         best.offer(done, float(np.mean(metrics["eval_return"][:, -1])), states)
         progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
+        stop.check(name, done, directory)
     return states, pre_losses, pre_positions
+
+
+class Interrupted(RuntimeError):
+    """SIGTERM or SIGINT arrived: the chunk in flight was finished and checkpointed (``step``
+    iterations of agent ``name``). ``exit_code`` is 128 + the signal's number (143, 130)."""
+
+    def __init__(self, signum: int, name: str, step: int, directory: Path | None):
+        self.signum, self.step = signum, step
+        self.exit_code = 128 + signum
+        where = f"checkpoint {directory / str(step)}" if directory and step else "no new checkpoint"
+        super().__init__(
+            f"stopped by {signal.Signals(signum).name} after iteration {step} of agent {name} "
+            f"({where})"
+        )
+
+
+class Stop:
+    """SIGTERM / SIGINT handlers that only note the signal, so that ``train_chunks`` finishes
+    the chunk in flight, saves it and raises ``Interrupted`` at the next ``check``. A second
+    SIGINT stops at once (KeyboardInterrupt). Installed once per process (main thread only)."""
+
+    _instance: Stop | None = None
+
+    def __init__(self):
+        self.signum: int | None = None
+
+    @classmethod
+    def install(cls) -> Stop:
+        if cls._instance is None:
+            cls._instance = cls()
+            if threading.current_thread() is threading.main_thread():
+                signal.signal(signal.SIGTERM, cls._instance._note)
+                signal.signal(signal.SIGINT, cls._instance._note)
+        return cls._instance
+
+    def _note(self, signum, frame) -> None:
+        if self.signum == signal.SIGINT and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.signum = signum
+        print(
+            f"\n{signal.Signals(signum).name} received: finishing the chunk in flight and saving "
+            "a checkpoint",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def check(self, name: str, step: int, directory: Path | None) -> None:
+        if self.signum is not None:
+            raise Interrupted(self.signum, name, step, directory)
 
 
 def trained_iterations(states, actor_delay: int, name: str = "hrl") -> dict:
@@ -193,6 +243,6 @@ def run_viapoint(cfg: ViaPointConfig, out: Path, resume: bool = False) -> dict:
         }
     summary["demo_path_length_m"] = path_length(demo)
     summary["wall_s"] = time.time() - start
-    np.savez(out / "trajectories.npz", **trajectories)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    rundir.savez(out / "trajectories.npz", **trajectories)
+    rundir.write_json(out / "summary.json", summary)
     return summary

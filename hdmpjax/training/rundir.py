@@ -1,0 +1,257 @@
+"""Run directories that survive (issue 20): one owner at a time, atomic writes, checked space.
+
+- ``accept`` is the one gate of a run directory: it checks writability, refuses a directory that
+  already holds a run (or, on resume, one written with another config) *before anything in it
+  is written*, takes the directory's lock, then writes ``config.json`` / ``run.json``.
+- ``RunLock``: ``run.lock`` holds the owner's pid and host under an ``flock``; the kernel drops
+  the flock when the owner dies, so a stale lock (dead pid) is taken over and a live owner is
+  refused with its pid and host.
+- ``atomic_write`` (and ``write_text``, ``write_json``, ``savez``, ``savefig``): every file a run
+  writes goes to a temporary name in the same directory, is fsync'ed and ``os.replace``'d onto
+  the final name, so a crash or a full disk leaves the previous version, never a truncated one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import json
+import os
+import shutil
+import socket
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+LOCK = "run.lock"
+RUN_FILES = ("run.json", "config.json", "metrics.csv", "summary.json", "checkpoints")
+"""What makes a directory hold a run: a new run refuses such an ``--out``."""
+
+
+class RunDirError(ValueError):
+    """A run directory that cannot be used (in use, holding another run, unwritable, full)."""
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write(path: str | Path, write: Callable, binary: bool = False) -> Path:
+    """Calls ``write(fh)`` on a temporary file beside ``path`` and renames it onto ``path``; on
+    any error (a full disk, an exception in ``write``) the temporary file is removed and
+    ``path`` keeps its previous content."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": ""})) as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    return atomic_write(path, lambda fh: fh.write(text))
+
+
+def write_json(path: str | Path, obj, indent: int | None = 2) -> Path:
+    return write_text(path, json.dumps(obj, indent=indent))
+
+
+def savez(path: str | Path, **arrays) -> Path:
+    """``np.savez`` through ``atomic_write``."""
+    return atomic_write(path, lambda fh: np.savez(fh, **arrays), binary=True)
+
+
+def savefig(fig, path: str | Path, **kwargs) -> Path:
+    """``fig.savefig`` through ``atomic_write`` (format from the suffix)."""
+    path = Path(path)
+    fmt = path.suffix.lstrip(".") or "png"
+    return atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, **kwargs), binary=True)
+
+
+def _cause(err: OSError) -> str:
+    return err.strerror or os.strerror(err.errno or 0) or type(err).__name__
+
+
+def check_writable(out: str | Path) -> None:
+    """Creates ``out`` if needed and writes (then removes) a probe file in it; ``RunDirError``
+    names the path and the cause (not a directory, read-only, permission, no space)."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise RunDirError(f"cannot use --out {out}: it is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".probe.", dir=out)
+        try:
+            os.write(fd, b"x" * 4096)
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+            os.unlink(probe)
+    except OSError as err:
+        raise RunDirError(f"cannot write to {err.filename or out}: {_cause(err)}") from None
+
+
+def check_space(out: str | Path, bytes_per_checkpoint: int, checkpoints: int = 2) -> None:
+    """``RunDirError`` ("No space left on device") when the file system of ``out`` has less free
+    space than ``checkpoints`` checkpoints of ``bytes_per_checkpoint`` (the next one and the best
+    one; older steps are deleted only after a new one is complete)."""
+    free = shutil.disk_usage(out).free
+    need = checkpoints * bytes_per_checkpoint
+    if free < need:
+        raise RunDirError(
+            f"cannot write to {out}: {os.strerror(errno.ENOSPC)}: {free} bytes free, the run "
+            f"needs {bytes_per_checkpoint} bytes per checkpoint ({need} for the next and the "
+            f"best)"
+        )
+
+
+class RunLock:
+    """``out/run.lock``: an exclusive ``flock`` held for the life of the process, and the
+    owner's ``{"pid", "host"}`` in the file for the message of a refused second process. The
+    lock file is never deleted (deleting a lock file others may have opened breaks ``flock``)."""
+
+    _held: dict[Path, RunLock] = {}
+
+    def __init__(self, out: str | Path):
+        self.path = Path(out).absolute() / LOCK
+        self.fd: int | None = None
+
+    @staticmethod
+    def me() -> dict:
+        return {"pid": os.getpid(), "host": socket.gethostname()}
+
+    def owner(self) -> dict | None:
+        try:
+            return json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            return None
+
+    def acquire(self) -> RunLock:
+        held = RunLock._held.get(self.path)
+        if held is not None:  # this process holds it already (re-entrant)
+            return held
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            owner = self.owner() or {}
+            raise RunDirError(
+                f"{self.path.parent} is in use by process {owner.get('pid', '?')} on host "
+                f"{owner.get('host', '?')} (it holds {self.path}); wait for it to end or choose "
+                "another --out"
+            ) from None
+        previous = self.owner()
+        if previous and previous != self.me():
+            print(
+                f"note: took over the stale lock {self.path} of process {previous.get('pid')} "
+                f"on host {previous.get('host')} (no longer running)",
+                file=sys.stderr,
+                flush=True,
+            )
+        data = json.dumps(self.me()).encode()
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, data, 0)
+        os.fsync(fd)
+        self.fd = fd
+        RunLock._held[self.path] = self
+        return self
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        RunLock._held.pop(self.path, None)
+        fcntl.flock(self.fd, fcntl.LOCK_UN)
+        os.close(self.fd)
+        self.fd = None
+
+    @classmethod
+    def holds(cls, out: str | Path) -> bool:
+        return (Path(out).absolute() / LOCK) in cls._held
+
+
+def existing_run(out: Path) -> list[str]:
+    """The files of ``RUN_FILES`` that ``out`` holds."""
+    return [name for name in RUN_FILES if (out / name).exists()]
+
+
+def config_differences(saved: dict, new: dict, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two nested config dicts, as ``key: a -> b``."""
+    out = []
+    for key in sorted(set(saved) | set(new)):
+        a, b = saved.get(key, "<absent>"), new.get(key, "<absent>")
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += config_differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            out.append(f"{prefix}{key}: {a!r} -> {b!r}")
+    return out
+
+
+def _check(out: Path, config: dict, resume: bool) -> None:
+    if resume:
+        saved = out / "config.json"
+        if not saved.exists():
+            raise RunDirError(f"cannot resume {out}: it has no config.json")
+        diff = config_differences(json.loads(saved.read_text()), config)
+        if diff:
+            raise RunDirError(
+                f"cannot resume {out}: its config.json differs from this config ({'; '.join(diff)})"
+            )
+        return
+    found = existing_run(out)
+    if found:
+        raise RunDirError(
+            f"{out} already holds a run ({', '.join(found)}): resume it or choose another --out"
+        )
+
+
+def accept(out: str | Path, config: dict, resume: bool, record: dict | None = None) -> None:
+    """The gate of a run directory: writable, not another run's (or, on resume, this config's
+    run), checked before anything in ``out`` is written and again under the lock; then the lock
+    is held (until the process ends) and ``config.json`` (and ``run.json``: ``record``) written.
+    Called again in the same process for the same ``out`` it only checks the config."""
+    out = Path(out)
+    config = json.loads(json.dumps(config))  # tuples -> lists, as config.json reads back
+    if RunLock.holds(out):
+        saved = out / "config.json"
+        if saved.exists():
+            diff = config_differences(json.loads(saved.read_text()), config)
+            if diff:
+                raise RunDirError(f"{out}: config.json differs from this config ({diff})")
+            return
+    if out.exists() and not out.is_dir():
+        raise RunDirError(f"cannot use --out {out}: it is not a directory")
+    _check(out, config, resume)  # read-only: a refused run writes nothing
+    check_writable(out)
+    RunLock(out).acquire()
+    _check(out, config, resume)  # again: another process may have started a run meanwhile
+    if not resume:
+        if record is not None:
+            write_json(out / "run.json", record, indent=None)
+        write_json(out / "config.json", config)
+
+
+def describe(err: BaseException, out: str | Path) -> str:
+    """One line for an error that an ``OSError`` caused: the path and the cause."""
+    seen, e = set(), err
+    while e is not None and not isinstance(e, OSError) and id(e) not in seen:
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    if not isinstance(e, OSError):
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        return f"{out}: {type(err).__name__}: {first}"
+    return f"cannot write to {e.filename or out}: {_cause(e)}"
