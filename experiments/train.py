@@ -117,6 +117,7 @@ def main(argv: list[str] | None = None) -> None:
         runner.prepare_run_dir(cfg, out, resume, record)
     except rundir.RunDirError as err:
         sys.exit(f"error: {err}")
+    runner.Stop.install()  # SIGTERM / SIGINT from here on: finish the chunk, save, exit 143 / 130
     try:
         if RUNNERS[args.exp] in RESUMABLE:
             summary = getattr(module, RUNNERS[args.exp])(cfg, out, resume=resume)

@@ -205,3 +205,34 @@ def test_resume_with_set_is_refused_naming_the_keys(tmp_path):
     ):
         cli.main(["train", "--resume", str(run), "--set", "train.iterations=7", "--set", "seeds=2"])
     assert snapshot(run) == before
+
+
+def test_a_checkpoint_save_on_a_full_disk_is_one_oserror_and_the_old_steps_stay(
+    tmp_path, monkeypatch
+):
+    """Orbax on a full disk raises ``RuntimeError: Event loop is closed`` from its threads; the
+    save is raised as one ``OSError`` (ENOSPC, the step folder, the bytes a checkpoint needs),
+    which ``hdmpjax train`` prints as one line; the steps saved before still restore."""
+    d = tmp_path / "ckpt"
+    checkpoint.save(d, 1, _carry(1))
+
+    class Usage(NamedTuple):
+        total: int
+        used: int
+        free: int
+
+    def closed(self, *args, **kwargs):
+        raise RuntimeError("Event loop is closed")
+
+    monkeypatch.setattr(checkpoint.ocp.CheckpointManager, "save", closed)
+    monkeypatch.setattr(rundir.shutil, "disk_usage", lambda path: Usage(10**6, 10**6, 0))
+    with pytest.raises(OSError) as err:
+        checkpoint.save(d, 2, _carry(2))
+    assert err.value.errno == errno.ENOSPC and err.value.filename == str(d / "2")
+    line = rundir.describe(err.value, tmp_path)
+    assert line == (
+        f"cannot write to {d / '2'}: No space left on device (a checkpoint needs about "
+        f"{checkpoint.nbytes(_carry(2))} bytes)"
+    )
+    monkeypatch.undo()
+    assert checkpoint.restored_step(d, _carry(0))[0] == 1

@@ -80,9 +80,19 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
 
     With ``resume`` the latest complete checkpoint is restored and the rows logged after it are
     dropped, so a run killed at any point continues bit-identically (the PRNG key is carried).
+    SIGTERM / SIGINT finish the chunk in flight, checkpoint it and raise ``Interrupted``.
     """
-    started = time.time()  # train.time_limit_s counts pre-training and compile too
+    owned = Stop._instance is None  # hdmpjax train installs the handlers for the whole process
     stop = Stop.install()
+    try:
+        return _train_chunks(cfg, out, name, init, chunk, log, resume, shown, stop)
+    finally:
+        if owned:
+            stop.uninstall()
+
+
+def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, shown, stop):
+    started = time.time()  # train.time_limit_s counts pre-training and compile too
     stop.check(name, 0, None)  # a signal during an earlier agent's evaluation
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
     directory = out / "checkpoints" / name
@@ -142,21 +152,32 @@ class Interrupted(RuntimeError):
 class Stop:
     """SIGTERM / SIGINT handlers that only note the signal, so that ``train_chunks`` finishes
     the chunk in flight, saves it and raises ``Interrupted`` at the next ``check``. A second
-    SIGINT stops at once (KeyboardInterrupt). Installed once per process (main thread only)."""
+    SIGINT stops at once (KeyboardInterrupt). ``hdmpjax train`` installs them for the whole
+    process (a signal during an agent's evaluation then stops before the next agent); called
+    as a library, ``train_chunks`` installs them for its own duration (main thread only)."""
 
     _instance: Stop | None = None
 
     def __init__(self):
         self.signum: int | None = None
+        self.previous: dict = {}
 
     @classmethod
     def install(cls) -> Stop:
         if cls._instance is None:
-            cls._instance = cls()
+            cls._instance = stop = cls()
             if threading.current_thread() is threading.main_thread():
-                signal.signal(signal.SIGTERM, cls._instance._note)
-                signal.signal(signal.SIGINT, cls._instance._note)
+                for signum in (signal.SIGTERM, signal.SIGINT):
+                    stop.previous[signum] = signal.signal(signum, stop._note)
         return cls._instance
+
+    def uninstall(self) -> None:
+        """Puts the previous handlers back (a library caller's, e.g. pytest's)."""
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+        self.previous.clear()
+        if Stop._instance is self:
+            Stop._instance = None
 
     def _note(self, signum, frame) -> None:
         if self.signum == signal.SIGINT and signum == signal.SIGINT:
