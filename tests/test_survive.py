@@ -17,13 +17,16 @@ import numpy as np
 import pytest
 
 from hdmpjax import cli
+from hdmpjax.overrides import apply_overrides, to_dict
 from hdmpjax.training import checkpoint, rundir
 from hdmpjax.training.logging import CSVLog
+from hdmpjax.training.viapoint import ViaPointConfig
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+SEEDS = ["seeds=1"]
 
 
 def snapshot(directory: Path) -> dict:
@@ -63,6 +66,16 @@ def test_a_live_owner_is_refused_with_its_pid_and_a_dead_ones_lock_taken_over(tm
         with pytest.raises(SystemExit, match=f"in use by process {holder.pid}"):
             cli.main(["train", "viapoint", "--out", str(run)])
         assert sorted(p.name for p in run.iterdir()) == ["run.lock"]  # no run.json written
+        # a --resume of the live run (its config matches) is refused too, writing nothing
+        (run / "run.json").write_text(json.dumps({"experiment": "viapoint", "overrides": SEEDS}))
+        config = to_dict(apply_overrides(ViaPointConfig(), SEEDS))
+        (run / "config.json").write_text(json.dumps(config))
+        before = snapshot(run)
+        with pytest.raises(SystemExit, match=f"in use by process {holder.pid}"):
+            cli.main(["train", "--resume", str(run)])
+        assert snapshot(run) == before
+        for name in ("run.json", "config.json"):
+            (run / name).unlink()
     finally:
         holder.kill()
         holder.wait()

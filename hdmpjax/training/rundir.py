@@ -220,9 +220,10 @@ def _check(out: Path, config: dict, resume: bool) -> None:
 
 
 def accept(out: str | Path, config: dict, resume: bool, record: dict | None = None) -> None:
-    """The gate of a run directory: writable, not another run's (or, on resume, this config's
-    run), checked before anything in ``out`` is written and again under the lock; then the lock
-    is held (until the process ends) and ``config.json`` (and ``run.json``: ``record``) written.
+    """The gate of a run directory: not another run's (or, on resume, this config's run),
+    checked before anything in ``out`` is written; then the lock (held until the process ends,
+    refused while another process holds it), the check again under it, a writability probe, and
+    ``config.json`` (and ``run.json``: ``record``) written.
     Called again in the same process for the same ``out`` it only checks the config."""
     out = Path(out)
     config = json.loads(json.dumps(config))  # tuples -> lists, as config.json reads back
@@ -236,9 +237,13 @@ def accept(out: str | Path, config: dict, resume: bool, record: dict | None = No
     if out.exists() and not out.is_dir():
         raise RunDirError(f"cannot use --out {out}: it is not a directory")
     _check(out, config, resume)  # read-only: a refused run writes nothing
-    check_writable(out)
-    RunLock(out).acquire()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        RunLock(out).acquire()  # opening an existing lock file writes nothing
+    except OSError as err:
+        raise RunDirError(f"cannot write to {err.filename or out}: {_cause(err)}") from None
     _check(out, config, resume)  # again: another process may have started a run meanwhile
+    check_writable(out)  # a probe file, written and removed by the owner only
     if not resume:
         if record is not None:
             write_json(out / "run.json", record, indent=None)
