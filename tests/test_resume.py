@@ -8,6 +8,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -29,7 +30,15 @@ SETS = [
     "train.meta_buffer=200",
 ]
 ARGS = ["viapoint", *[a for s in SETS for a in ("--set", s)]]
-ENV = {**os.environ, "JAX_PLATFORMS": "cpu"}
+CACHE = tempfile.mkdtemp(prefix="hdmpjax-resume-xla-cache-")
+ENV = {
+    **os.environ,
+    "JAX_PLATFORMS": "cpu",
+    # the runs share compiled executables (the same programs, so the same bits): the first
+    # compiles, the broken and resumed ones load them
+    "JAX_COMPILATION_CACHE_DIR": CACHE,
+    "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0.5",
+}
 
 
 def train(*args: str) -> subprocess.CompletedProcess:
