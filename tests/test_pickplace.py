@@ -75,11 +75,11 @@ def test_eq7_in_metres_is_the_same_episode_with_lengths_in_metres():
         info = {"grasped": jnp.asarray(0.0)}
         for total, task in ((total_cm, cm), (total_m, m)):
             for k, v in task.reward_terms(points, t, x, xd, info).items():
-                total[k] = total.get(k, 0.0) + v
+                total[k] = total.get(k, 0.0) + float(v)
     assert total_cm["control"] == pytest.approx(1e4 * total_m["control"], rel=1e-4)
     assert total_cm["grasp"] == pytest.approx(100 * total_m["grasp"], rel=1e-4)
     assert total_cm["hold"] == pytest.approx(total_m["hold"], rel=1e-6)
-    assert float(cm.eq7_in_metres(total_cm)) == pytest.approx(sum(total_m.values()), rel=1e-4)
+    assert cm.eq7_in_metres(total_cm) == pytest.approx(sum(total_m.values()), rel=1e-4)
 
 
 def test_tiny_pickplace_run_in_mjx(tmp_path):

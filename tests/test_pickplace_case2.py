@@ -15,9 +15,14 @@ from hdmpjax.tasks.pickplace import PickPlaceTask
 
 def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
     """``hdmpjax train pickplace_case2`` end to end on CPU: its demo grasps the moved object, and
-    the pre-trained-then-trained policy's grasp lands near it, not near case 1's object."""
+    the pre-trained-then-trained policy's grasp lands near it, not near case 1's object. Without
+    physics (the DMP's output is the pose): the MJX pipeline is case 1's test, and this one
+    then costs seconds after pre-training instead of ~5 minutes of MJX on 2 cores."""
     out = tmp_path / "pp2"
-    cli.main(["train", "pickplace_case2", "--out", str(out), *sum((["--set", s] for s in CPU), [])])
+    overrides = [*CPU, "physics=False"]
+    cli.main(
+        ["train", "pickplace_case2", "--out", str(out), *sum((["--set", s] for s in overrides), [])]
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["case"] == 2 and summary["nonfinite_episodes"] == 0
     traj = np.load(out / "trajectories.npz")
