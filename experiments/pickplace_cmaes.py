@@ -9,15 +9,9 @@ docs/BASELINES_CPU.md). Without a GPU and without ``--set`` overrides ``experime
 runs ``CPU_PRESET``: a tiny run that shows the pipeline end to end; its numbers mean nothing.
 """
 
-from hdmpjax.training.blackbox import BlackBoxConfig, PickPlaceBlackBoxConfig
+from pickplace_pibb import CPU_PRESET  # noqa: F401  (the same tiny CPU run)
 
-CPU_PRESET = [
-    "seeds=1",
-    "eval_episodes=1",
-    "train.num_envs=2",
-    "train.iterations=1",
-    "train.iterations_per_chunk=1",
-]
+from hdmpjax.training.blackbox import BlackBoxConfig, PickPlaceBlackBoxConfig
 
 
 def config() -> PickPlaceBlackBoxConfig:
