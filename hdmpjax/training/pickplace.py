@@ -59,7 +59,7 @@ class PickPlaceConfig(ViaPointConfig):
     max_contact_points: int = 16
     """MJX contact cap of the env (hdmpjax.envs.PickPlaceConfig.max_contact_points; -1: none):
     16 keeps the open-loop placement and the friction grasp (docs/PHYSICS.md) at 1.7x the
-    uncapped step rate on the GPU; the H100 runs of session 8 used it."""
+    uncapped step rate on the GPU; the earlier H100 runs used it."""
     eval_episodes: int = 32
     """Greedy evaluation episodes per seed after training (new PRNG keys)."""
     pretrain_iters: int = 100_000
@@ -82,7 +82,7 @@ class PickPlaceConfig(ViaPointConfig):
     """The meta-controller picks goal positions (as the paper's V-C meta does); its critic learns
     from Monte-Carlo option returns of episodes that move one goal with the rest greedy (see
     ``HierarchyConfig``). With TD targets and both levels exploring at once its goal gradient
-    was 100-1000x off eq. 7's pull (docs/BENCHMARKS.md, session 10). The via-points (options
+    was 100-1000x off eq. 7's pull (docs/BENCHMARKS.md). The via-points (options
     2 and 3) explore 3 cm, the goals that eq. 7 ties to points 1 cm."""
     sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
     meta: DDPGConfig = DDPGConfig(

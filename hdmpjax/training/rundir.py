@@ -1,4 +1,4 @@
-"""Run directories that survive (issue 20): one owner at a time, atomic writes, checked space.
+"""Run directories that survive: one owner at a time, atomic writes, checked space.
 
 - ``accept`` is the one gate of a run directory: it checks writability, refuses a directory that
   already holds a run (or, on resume, one written with another config) *before anything in it

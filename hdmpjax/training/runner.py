@@ -198,8 +198,8 @@ class Stop:
 def trained_iterations(states, actor_delay: int, name: str = "hrl") -> dict:
     """The iterations a run's carry ``states`` (batched over seeds) has trained, and how many of
     them updated the actors (those past ``train.actor_delay``). When none did, it says so: the
-    evaluated policy is then the pre-trained one, not an RL result (session 8's ``improve`` run,
-    stopped by its budget at its actor delay, was one)."""
+    evaluated policy is then the pre-trained one, not an RL result (an ``improve`` run stopped by
+    its budget at its actor delay was one)."""
     done = int(np.asarray(jax.device_get(states.iteration)).reshape(-1)[0])
     moved = max(0, done - actor_delay)
     if moved == 0:
@@ -214,7 +214,7 @@ def trained_iterations(states, actor_delay: int, name: str = "hrl") -> dict:
 def compiled(fn, *args):
     """``fn`` compiled ahead of time for ``args`` when it is a ``jax.jit`` function (else as it
     is), and the seconds that took: the chunk times that ``over_budget`` extrapolates are then
-    runs alone, not a compile (session 8: a first 10-iteration chunk of 113 s, ~70 s of it
+    runs alone, not a compile (once a first 10-iteration chunk of 113 s, ~70 s of it
     compile, stopped ``improve`` at iteration 10, before its actors had moved)."""
     t0 = time.time()
     if hasattr(fn, "lower"):
