@@ -279,8 +279,11 @@ class HierarchicalAgent(NamedTuple):
 
 def return_to_go(rewards: Array, gamma: float) -> Array:
     """``G_k = r_k + gamma G_{k+1}`` over the last axis (``G_{K-1} = r_{K-1}``)."""
-    returns, running = [], jnp.zeros_like(rewards[..., -1])
-    for k in range(rewards.shape[-1] - 1, -1, -1):
-        running = rewards[..., k] + gamma * running
-        returns.append(running)
-    return jnp.stack(returns[::-1], axis=-1)
+
+    def back(running, r):
+        running = r + gamma * running
+        return running, running
+
+    _, returns = jax.lax.scan(back, jnp.zeros_like(rewards[..., -1]), jnp.moveaxis(rewards, -1, 0),
+                              reverse=True)  # fmt: skip
+    return jnp.moveaxis(returns, 0, -1)
