@@ -24,4 +24,4 @@ bench:
 	$(PY) experiments/benchmark.py --out runs/bench.json
 
 train:
-	$(PY) experiments/train.py $(EXP) $(SET)
+	$(PY) -m hdmpjax train $(EXP) $(SET)

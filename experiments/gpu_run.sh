@@ -46,7 +46,7 @@ train() {  # train NAME SECONDS MARGIN [--set ...]: one experiment under its bud
   local limit=(); [ "$seconds" -gt 0 ] && limit=(--set train.time_limit_s="$seconds")
   rm -rf "runs/$name"  # a warm machine keeps the last call's runs/, already packed
   local t0=$SECONDS
-  timeout $((${seconds:-0} > 0 ? seconds + margin : ${WHOLE_LIMIT:-590})) python3 experiments/train.py \
+  timeout $((${seconds:-0} > 0 ? seconds + margin : ${WHOLE_LIMIT:-590})) python3 -m hdmpjax train \
     "${EXP:-$name}" --out "runs/$name" "$@" "${limit[@]}" > "$OUT/$name.log" 2>&1
   local rc=$?
   echo "whole run: $((SECONDS - t0)) s (rc $rc, $CONCURRENT runs on the GPU at once)" >> "$OUT/$name.log"

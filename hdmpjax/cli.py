@@ -1,10 +1,10 @@
-"""``hdmpjax`` command line: ``train EXP``, ``eval RUN``, ``render RUN``, ``export RUN``,
-``fit DEMO``, ``plot RUN``, ``bench``.
+"""Fit DMPs to a demonstration and improve them with hierarchical RL on MuJoCo MJX.
 
-``train``, ``eval``, ``render``, ``plot`` and ``bench`` run the scripts under ``experiments/`` of
-a source checkout; ``fit`` works on any demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``)
-or a UR RTDE recording (``hdmpjax.demo.rtde``, recognised by its ``actual_TCP_pose_0`` column);
-``export`` writes a pick-and-place run's learned reference in those RTDE columns at 125 Hz.
+Commands: ``train EXP`` (``--demo FILE``, ``--resume RUN``, ``--list``), ``eval RUN``,
+``plot RUN``, ``render RUN``, ``export RUN``, ``fit DEMO`` and ``bench``. ``fit`` reads any
+demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``) or a UR RTDE recording (recognised by
+its ``actual_TCP_pose_0`` column); ``export`` writes a pick-and-place run's learned reference in
+those RTDE columns at 125 Hz. ``bench`` runs ``experiments/benchmark.py`` of a source checkout.
 """
 
 from __future__ import annotations
@@ -15,38 +15,31 @@ import runpy
 import sys
 from pathlib import Path
 
-EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
-SCRIPTS = {
-    "train": "train.py",
-    "eval": "evaluate.py",
-    "render": "render.py",
-    "plot": "plot.py",
-    "bench": "benchmark.py",
+COMMANDS = {
+    "train": "hdmpjax.commands.train",
+    "eval": "hdmpjax.commands.evaluate",
+    "render": "hdmpjax.commands.render",
+    "plot": "hdmpjax.commands.plot",
 }
-"""Subcommands that hand all their arguments to a script under experiments/."""
+"""Subcommands that hand all their arguments to a module's ``main(argv)``."""
+BENCHMARK = Path(__file__).resolve().parents[1] / "experiments" / "benchmark.py"
 
 
-def _script(name: str, argv: list[str]) -> None:
-    path = EXPERIMENTS / name
-    if not path.exists():
-        sys.exit(f"error: {path} not found; `{name}` needs a source checkout of hdmpjax")
-    sys.argv = [str(path), *argv]
-    runpy.run_path(str(path), run_name="__main__")
+def _bench(argv: list[str]) -> None:
+    if not BENCHMARK.exists():
+        sys.exit(f"error: {BENCHMARK} not found; `bench` needs a source checkout of hdmpjax")
+    sys.argv = [str(BENCHMARK), *argv]
+    runpy.run_path(str(BENCHMARK), run_name="__main__")
 
 
 def fit(args: argparse.Namespace) -> None:
     """Fits a DMP to a demonstration and reports the reproduction error."""
     from hdmpjax import dmp
-    from hdmpjax.demo import DemoError, load_demo
-    from hdmpjax.demo.rtde import POSE_COLUMNS, load_rtde_csv
+    from hdmpjax.demo import DemoError
+    from hdmpjax.demo.user import load_any
 
     try:
-        is_rtde = args.demo.suffix == ".csv" and args.demo.exists()
-        is_rtde = is_rtde and POSE_COLUMNS[0] in args.demo.open().readline()
-        if is_rtde:
-            demo = load_rtde_csv(args.demo, args.gripper_column, rate_hz=None)
-        else:
-            demo = load_demo(args.demo)
+        demo = load_any(args.demo, args.gripper_column)
     except DemoError as err:
         sys.exit(f"error: {err}")
     demo = demo.resample(args.rate)
@@ -96,12 +89,21 @@ def export(args: argparse.Namespace) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
-    if argv and argv[0] in SCRIPTS:  # before argparse, which would take a leading --option
-        _script(SCRIPTS[argv[0]], argv[1:])
+    if argv and argv[0] in COMMANDS:  # before argparse, which would take a leading --option
+        import importlib
+
+        importlib.import_module(COMMANDS[argv[0]]).main(argv[1:])
         return
-    parser = argparse.ArgumentParser(prog="hdmpjax", description=__doc__.splitlines()[0])
+    if argv and argv[0] == "bench":
+        _bench(argv[1:])
+        return
+    parser = argparse.ArgumentParser(
+        prog="hdmpjax",
+        description=__doc__.split("\n\n")[0],
+        epilog="hdmpjax COMMAND --help describes a command's options.",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
-    train = sub.add_parser("train", help="run an experiment (experiments/EXP.py)")
+    train = sub.add_parser("train", help="run an experiment (hdmpjax train --list)")
     train.add_argument("rest", nargs=argparse.REMAINDER)
     evaluate = sub.add_parser("eval", help="a trained run's greedy policy on new episodes")
     evaluate.add_argument("rest", nargs=argparse.REMAINDER)

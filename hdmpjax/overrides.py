@@ -34,7 +34,7 @@ def _coerce(key: str, text: str, current: Any, annotation: Any) -> Any:
         raise ConfigError(f"{key} must be True or False, got {text!r}")
     if want is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
-    if want is tuple and isinstance(value, list):
+    if (want is tuple or current is None) and isinstance(value, list):
         value = tuple(value)
     if current is not None and not isinstance(value, want):
         raise ConfigError(f"{key} must be {want.__name__} (like {current!r}), got {text!r}")

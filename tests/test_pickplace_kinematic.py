@@ -28,9 +28,9 @@ def test_kinematic_pickplace_measures_the_path_but_not_success(tmp_path):
     assert np.isnan(summary["success_rate"]) and summary["reward_terms"]["hold"] == 0.0
     assert summary["tracking_error_max_m"] == 0.0  # measured = the DMP's own output
     assert abs(summary["learned_path_length_m"] / summary["demo_path_length_m"] - 1) < 0.1
-    # The same run's references on physics (experiments/replay_pickplace.py): the arm tracks
+    # The same run's references on physics (experiments/studies/replay_pickplace.py): the arm tracks
     # them and both (one iteration apart) place the cylinder.
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments" / "studies"))
     from replay_pickplace import replay_run
 
     report = replay_run(tmp_path)
@@ -39,7 +39,7 @@ def test_kinematic_pickplace_measures_the_path_but_not_success(tmp_path):
         for r in (row["pretrained"], row["learned"]):
             assert r["tracking_error_max_m"] < 0.02  # measured 11 mm (a 20k-step fit)
             assert r["placed"] and r["object_to_target_m"] < 0.01  # measured 3.1 / 3.4 mm
-    # The meta-critic check on the same run (experiments/pickplace_critic_check.py): the greedy
+    # The meta-critic check on the same run (studies/pickplace_critic_check.py): the greedy
     # goals given back replay the greedy episode, and eq. 7's control term (the path's pull) is
     # a small part of the true goal gradient next to the grasp term's.
     from pickplace_critic_check import check_run

@@ -1,4 +1,4 @@
-"""``experiments/pickplace_landscape.py``: the case-1 DMP replayed with moved via-point goals.
+"""``studies/pickplace_landscape.py``: the case-1 DMP replayed with moved via-point goals.
 
 Checks the three facts the note on the case-1 path rests on (docs/BENCHMARKS.md, session 8):
 the options with the demo's own forcing terms and goals give back the demo; under ``unscaled``
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments" / "studies"))
 import pickplace_landscape as landscape  # noqa: E402
 
 from hdmpjax.envs.ur3_cplayback import place_reference  # noqa: E402

@@ -83,12 +83,12 @@ def test_tiny_generalize_run_moves_the_goal_toward_a_new_target(tmp_path):
 
 
 def test_replay_plays_a_reference_through_the_arm_and_measures_it():
-    """``experiments/replay_reach.py``'s replay: the first 100 steps of the detour demo, sent to
+    """``studies/replay_reach.py``.s replay: the first 100 steps of the detour demo, sent to
     the env's IK and servos in C MuJoCo, are tracked within 1 mm and keep their length."""
     import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments" / "studies"))
     from replay_reach import replay
 
     from hdmpjax.demo import ur3_demos
@@ -103,11 +103,11 @@ def test_replay_plays_a_reference_through_the_arm_and_measures_it():
 
 
 def test_option_lengths_split_a_path_at_the_option_boundaries():
-    """``experiments/reach_tracking_check.py``: per-option lengths add up to the path length."""
+    """``studies/reach_tracking_check.py``: per-option lengths add up to the path length."""
     import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments" / "studies"))
     from reach_tracking_check import option_lengths
 
     from hdmpjax.tasks.via_point import path_length

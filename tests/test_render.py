@@ -1,6 +1,6 @@
 """``hdmpjax render``: MP4 + key-frame strip of a pick-and-place episode (headless GL).
 
-The renders run ``experiments/render.py`` in a subprocess: ``MUJOCO_GL`` must be chosen before
+The renders run ``hdmpjax render`` in a subprocess: ``MUJOCO_GL`` must be chosen before
 ``mujoco`` is imported, and other test modules have imported it in this process already. A GL
 failure fails these tests (it is never skipped); a missing imageio-ffmpeg skips the video tests
 unless ``HDMPJAX_REQUIRE_RENDER=1`` (set by ``.ci/run``, which installs the extra).
@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "experiments" / "render.py"
 W, H = 160, 120
 
 needs_ffmpeg = pytest.mark.skipif(
@@ -30,7 +29,7 @@ needs_ffmpeg = pytest.mark.skipif(
 
 def _render(*args: str) -> dict:
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
-    cmd = [sys.executable, str(SCRIPT), *args, "--width", str(W), "--height", str(H)]
+    cmd = [sys.executable, "-m", "hdmpjax", "render", *args, "--width", str(W), "--height", str(H)]
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, check=False)
     assert proc.returncode == 0, f"render failed ({proc.returncode}):\n{proc.stderr[-3000:]}"
     return json.loads(proc.stdout[proc.stdout.index("{") :])
@@ -97,12 +96,9 @@ def test_render_run_replays_the_learned_reference_of_the_chosen_seed(tmp_path):
 
 
 def _main(argv):
-    sys.path.insert(0, str(SCRIPT.parent))
-    try:
-        import render as script  # experiments/render.py
-    finally:
-        sys.path.pop(0)
-    return script.main(argv)
+    from hdmpjax.commands import render
+
+    return render.main(argv)
 
 
 def test_run_without_trajectories_is_named(tmp_path):
@@ -120,7 +116,7 @@ def test_old_run_without_learned_reference_says_to_retrain(tmp_path):
 def test_cli_passes_leading_options_to_the_script():
     from hdmpjax import cli
 
-    with pytest.raises(SystemExit, match="demo 'nope' not found"):
+    with pytest.raises(SystemExit, match="nope: no such file"):
         cli.main(["render", "--demo", "nope"])
 
 

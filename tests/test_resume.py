@@ -42,7 +42,7 @@ ENV = {
 
 
 def train(*args: str) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "experiments/train.py", *args]
+    cmd = [sys.executable, "-m", "hdmpjax", "train", *args]
     return subprocess.run(
         cmd, cwd=ROOT, env=ENV, check=True, timeout=600, capture_output=True, text=True
     )
@@ -72,7 +72,7 @@ def assert_same_run(a: Path, b: Path) -> None:
 
 def start(out: Path) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "experiments/train.py", *ARGS, "--out", str(out)],
+        [sys.executable, "-m", "hdmpjax", "train", *ARGS, "--out", str(out)],
         cwd=ROOT,
         env=ENV,
         stdout=subprocess.DEVNULL,

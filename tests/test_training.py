@@ -225,13 +225,9 @@ def test_a_summary_says_how_many_iterations_moved_the_actors(capsys):
 def test_a_run_stopped_before_its_evaluation_still_plots_its_curves(tmp_path, capsys):
     """A run killed before ``summary.json`` (e.g. by a device call's time limit) keeps its
     metrics: ``plot_run`` draws the learning curves from ``metrics.csv`` alone."""
-    import sys
-    from pathlib import Path
 
+    from hdmpjax.commands import plot
     from hdmpjax.training.logging import CSVLog
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
-    import plot
 
     reach, pick = tmp_path / "reach", tmp_path / "pick"
     for run in (reach, pick):

@@ -32,6 +32,8 @@ CASE2_YAW = np.deg2rad(-65.0)
 (docs/PHYSICS.md)."""
 GRASP_HEIGHT = 0.06
 """TCP height above the object's bottom at the grasp."""
+HALF_HEIGHT = 0.04
+"""Half the cylinder's height [m] (mjcf/pickplace.xml): its centre above its bottom."""
 PRE_GRASP_BACK = 0.08
 PLACE_TCP = np.array([0.34, 0.24, 0.23])
 """TCP at release: the held cylinder's bottom about 1.5 cm above the board (z 0.15) once the grip
@@ -120,7 +122,7 @@ def pick_and_place(
     rng = np.random.default_rng(seed)
     obj = np.asarray(object_pos, float)
     z_tool = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    grasp = obj + np.array([0.0, 0.0, GRASP_HEIGHT - 0.04])
+    grasp = obj + np.array([0.0, 0.0, GRASP_HEIGHT - HALF_HEIGHT])
     pre = grasp - PRE_GRASP_BACK * z_tool
     lift = np.array([grasp[0], grasp[1], PLACE_TCP[2]])
     home = np.asarray(home, float)

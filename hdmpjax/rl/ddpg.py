@@ -75,7 +75,7 @@ class DDPGConfig:
     its action gradient came out 10x smaller than the true one and in the wrong direction. With
     this and ``noise_unit`` (without it the bootstrap leaves the data and diverges) the error fell
     to 1.6-3.2 return per metre, but the goals then held only under a 20x stronger meta prior
-    (``experiments/pickplace_critic_check.py``; docs/BENCHMARKS.md). Off by default."""
+    (``experiments/studies/pickplace_critic_check.py``; docs/BENCHMARKS.md). Off by default."""
 
     @property
     def num_critics(self) -> int:

@@ -42,7 +42,7 @@ from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training import rundir
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config, evaluate_policy
-from hdmpjax.training.runner import ResumeError, environment, prepare_run_dir, train_chunks
+from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
 from hdmpjax.training.train import TrainConfig
 from hdmpjax.training.viapoint import DMPConfig
 
@@ -217,19 +217,29 @@ class TimedLog:
         return getattr(self.log, name)
 
 
-def run_blackbox(cfg: PickPlaceBlackBoxConfig, out: Path, resume: bool = False) -> dict:
-    """Searches, evaluates the final mean and theta0 on the HRL's evaluation episodes; writes
-    ``metrics.csv``, ``summary.json`` and ``trajectories.npz`` into ``out``."""
-    if resume:
-        raise ResumeError("--resume is not implemented for the black-box baselines")
-    prepare_run_dir(cfg, out, False)
-    demo = demonstration(cfg)
+def pibb_config() -> PickPlaceBlackBoxConfig:
+    """``pickplace_pibb``: PI^BB (reward-weighted averaging; Stulp & Sigaud 2012)."""
+    return PickPlaceBlackBoxConfig(blackbox=BlackBoxConfig(method="pibb"))
+
+
+def cmaes_config() -> PickPlaceBlackBoxConfig:
+    """``pickplace_cmaes``: CMA-ES (evosax) with initial step sigma0 0.5."""
+    return PickPlaceBlackBoxConfig(blackbox=BlackBoxConfig(method="cmaes", sigma0=0.5))
+
+
+def run_blackbox(cfg: PickPlaceBlackBoxConfig, out: Path, resume: bool = False, demo=None) -> dict:
+    """Searches from the demo's fit (``demo`` or the generated one), evaluates the final mean
+    and theta0 on the HRL's evaluation episodes; writes ``metrics.csv``, ``summary.json`` and
+    ``trajectories.npz`` into ``out``. A resumed search continues from its last checkpoint
+    (its ``train_wall_s`` then counts from the resume)."""
+    prepare_run_dir(cfg, out, resume)
+    demo = demonstration(cfg) if demo is None else np.asarray(demo)
     name = cfg.blackbox.method
     start = time.time()
     opts, opt, init, chunk, evaluate, metrics_fn = make_blackbox(cfg, demo)
     log = TimedLog(CSVLog(out / "metrics.csv"), start)
     shown = ("success", "path_ratio", "eval_return", "explore_return", "sigma")
-    states, _, _ = train_chunks(cfg, out, name, init, chunk, log, False, shown)
+    states, _, _ = train_chunks(cfg, out, name, init, chunk, log, resume, shown)
     train_s = time.time() - start
     done = int(np.asarray(jax.device_get(states.iteration)).reshape(-1)[0])
     z = jax.vmap(opt.mean)(states.opt)
@@ -273,7 +283,7 @@ def run_blackbox(cfg: PickPlaceBlackBoxConfig, out: Path, resume: bool = False) 
         out / "trajectories.npz",
         demo=demo,
         initial=first0["learned"],
-        pretrained=first0["learned"],  # what experiments/plot_pickplace.py draws as the start
+        pretrained=first0["learned"],  # what hdmpjax.commands.plot_pickplace draws as the start
         initial_reference=first0["learned_reference"],
         **first,
     )

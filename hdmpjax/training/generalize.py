@@ -24,7 +24,7 @@ from hdmpjax.tasks.reach import ReachTask
 from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.training import rundir
 from hdmpjax.training.logging import CSVLog
-from hdmpjax.training.reach import DEMOS, ReachConfig
+from hdmpjax.training.reach import ReachConfig, reach_demonstration
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
 from hdmpjax.training.viapoint import DMPConfig, make_run
 
@@ -72,13 +72,14 @@ class TargetLog:
             self.log.write(name, first_iteration, {m: v[lanes] for m, v in metrics.items()})
 
 
-def run_generalize(cfg: GeneralizeConfig, out: Path) -> dict:
+def run_generalize(cfg: GeneralizeConfig, out: Path, resume: bool = False, demo=None) -> dict:
     """All targets x seeds train as one vmapped batch: one compile, one run (lane ``k * seeds +
-    s`` is seed ``s`` of target ``k``); each lane pre-trains on the demo on its own key."""
-    demo_full = DEMOS[cfg.demo](cfg.demo_seed)
+    s`` is seed ``s`` of target ``k``); each lane pre-trains on the demo (``demo``, a
+    ``Demonstration`` on the task's clock, or the generated one) on its own key."""
+    demo_full = reach_demonstration(cfg) if demo is None else demo
     goals = {f"P{k + 1}": target for k, target in enumerate(cfg.targets)}
     check_reachable(goals, demo_full.orientation[-1], UR3PickPlace().home_q)
-    prepare_run_dir(cfg, out, resume=False)
+    prepare_run_dir(cfg, out, resume)
     demo = np.asarray(demo_full.position)
     plant = make_plant(demo_full.orientation[0]) if cfg.physics else None
     names, n = list(goals), cfg.seeds
@@ -88,7 +89,7 @@ def run_generalize(cfg: GeneralizeConfig, out: Path) -> dict:
     _, init, chunk, evaluate = make_run(lanes, demo, True, plant, goals=lane_goals)
     log = TargetLog(CSVLog(out / "metrics.csv"), names, n)
     shown = ("goal_dist", "path_length", "eval_return")
-    states, _, pre = train_chunks(lanes, out, "targets", init, chunk, log, False, shown)
+    states, _, pre = train_chunks(lanes, out, "targets", init, chunk, log, resume, shown)
     final = np.asarray(jax.device_get(evaluate(states)).positions)
     pre = np.asarray(pre)
     summary: dict = {"environment": environment(), "targets": {}}

@@ -50,6 +50,9 @@ class PickPlaceConfig(ViaPointConfig):
 
     case: int = 1
     """1: the horizontal/vertical demo; 2: the same with the object moved (paper V-C)."""
+    object_pos: tuple[float, float, float] | None = None
+    """The object's centre [m] at the start (before its noise); None: the case's. The default
+    demo is generated for it; a user's demo (``--demo``) must grasp there."""
     object_noise: float = 0.005
     """Half-width [m] of the uniform xy noise of the object's start, in training and evaluation."""
     physics: bool = True
@@ -113,19 +116,29 @@ class PickPlaceConfig(ViaPointConfig):
     go stale."""
 
 
-def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
-    """The case's (T + 1, 7) demonstration (x, y, z, q1, q2, q3, e) at 125 Hz."""
+def object_position(cfg: PickPlaceConfig) -> tuple[float, float, float]:
+    """Where the object starts (before its noise): ``cfg.object_pos`` or the case's."""
     if cfg.case not in CASES:
         raise ValueError(f"unknown case {cfg.case}; choose from {sorted(CASES)}")
-    obj, yaw = CASES[cfg.case]
-    demo = ur3_demos.pick_and_place(obj, cfg.demo_seed, yaw=yaw)
+    if cfg.object_pos is None:
+        return CASES[cfg.case][0]
+    if len(cfg.object_pos) != 3 or not np.all(np.isfinite(cfg.object_pos)):
+        raise ValueError(f"object_pos must be 3 finite numbers [m], got {cfg.object_pos}")
+    return tuple(float(v) for v in cfg.object_pos)
+
+
+def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
+    """The generated (T + 1, 7) demonstration (x, y, z, q1, q2, q3, e) at 125 Hz of the case
+    (with the object at ``object_position(cfg)``)."""
+    obj = object_position(cfg)
+    demo = ur3_demos.pick_and_place(obj, cfg.demo_seed, yaw=CASES[cfg.case][1])
     return np.asarray(pose_reference(demo.position, demo.orientation, demo.gripper), np.float64)
 
 
 def env_config(cfg: PickPlaceConfig) -> EnvConfig:
     """The case's UR3 scene settings: its object start and noise, and the contact cap."""
     return EnvConfig(
-        object_pos=CASES[cfg.case][0],
+        object_pos=object_position(cfg),
         object_noise=cfg.object_noise,
         max_contact_points=cfg.max_contact_points,
     )
@@ -155,10 +168,11 @@ def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray):
     return (*run, metrics_fn)
 
 
-def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False) -> dict:
-    """Pre-trains on the demo, trains, evaluates the greedy policy; writes the run directory."""
+def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=None) -> dict:
+    """Pre-trains on the demo (``demo``, a (T + 1, 7) array, or the generated one), trains,
+    evaluates the greedy policy; writes the run directory."""
     prepare_run_dir(cfg, out, resume)
-    demo = demonstration(cfg)
+    demo = demonstration(cfg) if demo is None else np.asarray(demo)
     start = time.time()
     _, init, chunk, evaluate, metrics_fn = make_pickplace(cfg, demo)
     shown = ("success", "explore_success", "path_ratio", "eval_return")
@@ -265,12 +279,13 @@ def evaluate_best(cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like) -
     return {"iteration": step, **{k: report[k] for k in keys}}
 
 
-def restore_run(run: Path, cfg: PickPlaceConfig, which: str = "latest"):
-    """The compiled functions of ``run``'s config and its trained states, the ``latest`` or the
-    ``best`` checkpoint (no training: the states' structure comes from ``jax.eval_shape``)."""
+def restore_run(run: Path, cfg: PickPlaceConfig, which: str = "latest", demo=None):
+    """The compiled functions of ``run``'s config (and demo) and its trained states, the
+    ``latest`` or the ``best`` checkpoint (no training: the states' structure comes from
+    ``jax.eval_shape``)."""
     if which not in ("latest", "best"):
         raise ValueError(f"checkpoint must be 'latest' or 'best', not {which!r}")
-    demo = demonstration(cfg)
+    demo = demonstration(cfg) if demo is None else np.asarray(demo)
     _, init, _, evaluate, metrics_fn = make_pickplace(cfg, demo)
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
     like = jax.eval_shape(init, keys)[0]

@@ -52,12 +52,18 @@ class ReachConfig(ViaPointConfig):
     goal_margin: float = 0.05
 
 
-def run_reach(cfg: ReachConfig, out: Path) -> dict:
-    """Pre-trains on the demo, trains the hierarchical agent, writes the run directory."""
+def reach_demonstration(cfg: ReachConfig):
+    """The generated demonstration ``cfg.demo`` (a ``Demonstration`` at 125 Hz)."""
     if cfg.demo not in DEMOS:
         raise ValueError(f"unknown demo {cfg.demo!r}; choose from {sorted(DEMOS)}")
-    prepare_run_dir(cfg, out, resume=False)
-    demo_full = DEMOS[cfg.demo](cfg.demo_seed)
+    return DEMOS[cfg.demo](cfg.demo_seed)
+
+
+def run_reach(cfg: ReachConfig, out: Path, resume: bool = False, demo=None) -> dict:
+    """Pre-trains on the demo (``demo``, a ``Demonstration`` on the task's clock, or the
+    generated one), trains the hierarchical agent, writes the run directory."""
+    demo_full = reach_demonstration(cfg) if demo is None else demo
+    prepare_run_dir(cfg, out, resume)
     demo = np.asarray(demo_full.position)
     if demo.shape[0] - 1 != cfg.task.num_steps:
         raise ValueError(
@@ -68,7 +74,7 @@ def run_reach(cfg: ReachConfig, out: Path) -> dict:
     _, init, chunk, evaluate = make_run(cfg, demo, True, plant)
     shown = ("goal_dist", "path_length", "eval_return")
     log = CSVLog(out / "metrics.csv")
-    states, _, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, False, shown)
+    states, _, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, resume, shown)
     train_s = time.time() - start
     trained = trained_iterations(states, cfg.train.actor_delay)
     final = jax.device_get(evaluate(states))

@@ -228,10 +228,11 @@ def over_budget(limit_s: float, elapsed_s: float, next_chunk_s: float) -> bool:
     return bool(limit_s) and elapsed_s + next_chunk_s > limit_s
 
 
-def run_viapoint(cfg: ViaPointConfig, out: Path, resume: bool = False) -> dict:
-    """Trains HRL and flat DDPG on ``cfg.seeds`` seeds each; writes the run directory ``out``."""
+def run_viapoint(cfg: ViaPointConfig, out: Path, resume: bool = False, demo=None) -> dict:
+    """Trains HRL and flat DDPG on ``cfg.seeds`` seeds each from the demo (``demo``, a
+    (T + 1, D) array, or the generated line); writes the run directory ``out``."""
     prepare_run_dir(cfg, out, resume)
-    demo = viapoint_line(cfg.demo_seed).position
+    demo = viapoint_line(cfg.demo_seed).position if demo is None else np.asarray(demo)
     log = CSVLog(out / "metrics.csv")
     summary: dict = {"environment": environment(), "via_points": cfg.task.via_points}
     trajectories = {"demo": demo}

@@ -1,7 +1,7 @@
 """The via-point experiment (paper sec. IV, Fig. 3): hierarchical vs flat DDPG from one demo.
 
 Pure parts only: building both agents from the configuration, pre-training their actors on the
-demonstration, and the compiled training chunk vmapped over seeds. ``experiments/train.py``
+demonstration, and the compiled training chunk vmapped over seeds. ``training.runner``
 runs the host loop (logging, checkpoints, figures).
 """
 

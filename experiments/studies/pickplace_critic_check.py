@@ -1,4 +1,6 @@
-"""``python experiments/pickplace_critic_check.py RUN``: does the meta-critic see eq. 7's path pull?
+"""Does the meta-critic see eq. 7's path pull?
+
+``python experiments/studies/pickplace_critic_check.py RUN``.
 
 The meta-actor follows the meta-critic's action gradient ``dQ(s_k, g)/dg`` (deterministic policy
 gradient, Silver et al. 2014). For a trained ``pickplace`` run without physics (``--set
@@ -27,7 +29,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
 OPTIONS = ("grasp", "lifted", "before shelf", "release", "destination")
 
 
@@ -117,12 +118,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--step", type=float, default=0.005, help="finite-difference step [m]")
     parser.add_argument("--checkpoint", choices=("latest", "best"), default="latest")
     args = parser.parse_args(argv)
-    sys.path.insert(0, str(HERE))
-    from train import RUNNERS, load_run_config
+    from hdmpjax.commands.runs import RunError, load_run
 
-    experiment, cfg = load_run_config(args.run)
-    if RUNNERS.get(experiment) != "run_pickplace":
-        sys.exit(f"error: {experiment!r} is not a pickplace experiment")
+    try:
+        experiment, cfg, _ = load_run(args.run)
+    except RunError as err:
+        sys.exit(f"error: {err}")
+    if not experiment.evaluate:
+        sys.exit(f"error: {experiment.name!r} is not a pickplace experiment")
     try:
         report = check_run(args.run, cfg, args.step, args.checkpoint)
     except ValueError as err:

@@ -1,8 +1,11 @@
-"""``python experiments/evaluate.py RUN [--episodes N] [--seed S] [--checkpoint best]``: a
-trained run's greedy policy on new episodes (new object start noise), written to
+"""``hdmpjax eval RUN [--episodes N] [--seed S] [--checkpoint best]``: a trained
+pick-and-place run's greedy policy on new episodes (new object start noise), written to
 ``RUN/eval.json``.
 
-Reads ``RUN/run.json`` (experiment and overrides) and the latest checkpoint; trains nothing.
+Rebuilds the run from ``RUN/run.json`` (experiment, overrides, demo copy) and restores its
+checkpoint; trains nothing. The other experiments evaluate their final policy in training
+(``summary.json``): their greedy policy is deterministic on fixed episodes, so a re-run
+would repeat it.
 """
 
 from __future__ import annotations
@@ -12,8 +15,6 @@ import dataclasses
 import json
 import sys
 from pathlib import Path
-
-HERE = Path(__file__).resolve().parent
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -28,20 +29,24 @@ def main(argv: list[str] | None = None) -> None:
         help="the newest checkpoint or the best by greedy return",
     )
     args = parser.parse_args(argv)
-    sys.path.insert(0, str(HERE))
-    from train import RUNNERS, load_run_config
+    from hdmpjax.commands.runs import RunError, load_run
 
+    try:
+        experiment, cfg, demo = load_run(args.run)
+    except RunError as err:
+        sys.exit(f"error: {err}")
+    if not experiment.evaluate:
+        sys.exit(
+            f"error: eval restores pick-and-place runs; a {experiment.name} run's final greedy "
+            f"evaluation is in its summary.json (deterministic episodes: a re-run repeats it)"
+        )
     from hdmpjax.training.pickplace import evaluate_policy, restore_run
 
-    experiment, cfg = load_run_config(args.run)
-    if RUNNERS.get(experiment) != "run_pickplace":
-        sys.exit(
-            f"error: eval is implemented for pickplace and pickplace_case2, not "
-            f"{experiment!r} (its summary.json holds the training run's evaluation)"
-        )
     cfg = dataclasses.replace(cfg, eval_episodes=args.episodes)
+    print(f"restoring {args.run} and compiling its evaluation ({args.episodes} episodes per seed)",
+          flush=True)  # fmt: skip
     try:
-        evaluate, metrics_fn, states = restore_run(args.run, cfg, args.checkpoint)
+        evaluate, metrics_fn, states = restore_run(args.run, cfg, args.checkpoint, demo)
     except FileNotFoundError as err:
         sys.exit(f"error: {err}")
     except (ValueError, KeyError, TypeError) as err:

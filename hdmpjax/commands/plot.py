@@ -1,4 +1,4 @@
-"""Figures from a run directory (reads files only; no JAX). ``python experiments/plot.py RUN``."""
+"""Figures from a run directory (reads files only; no JAX): ``hdmpjax plot RUN``."""
 
 from __future__ import annotations
 
@@ -127,7 +127,7 @@ def plot_curves(run: Path) -> list[Path]:
     greedy distance to the goal and path length of each agent (seed means)."""
     rows = list(csv.DictReader((run / "metrics.csv").open()))
     if rows and "success" in rows[0]:
-        from plot_pickplace import _curves
+        from hdmpjax.commands.plot_pickplace import _curves
 
         return [_curves(run)]
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
@@ -155,9 +155,13 @@ def plot_run(run: Path) -> list[Path]:
             raise FileNotFoundError(f"{run} has neither a summary.json nor a metrics.csv")
         print(f"note: {run} has no final evaluation (stopped before it); plotting its curves")
         return plot_curves(run)
-    data = np.load(run / "trajectories.npz")
+    if (run / "run.json").exists():
+        from hdmpjax import registry
+
+        return registry.get(json.loads((run / "run.json").read_text())["experiment"]).plot(run)
+    data = np.load(run / "trajectories.npz")  # a run made by calling a runner directly
     if "case" in json.loads((run / "summary.json").read_text()):
-        from plot_pickplace import plot_pickplace
+        from hdmpjax.commands.plot_pickplace import plot_pickplace
 
         return plot_pickplace(run)
     if "P1" in data.files:
@@ -165,11 +169,17 @@ def plot_run(run: Path) -> list[Path]:
     return plot_reach(run) if "learned" in data.files else plot_viapoint(run)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="hdmpjax plot", description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path)
-    args = parser.parse_args()
-    for path in plot_run(args.run):
+    args = parser.parse_args(argv)
+    if not args.run.is_dir():
+        parser.exit(1, f"error: {args.run} is not a directory\n")
+    try:
+        paths = plot_run(args.run)
+    except FileNotFoundError as err:
+        parser.exit(1, f"error: {err}\n")
+    for path in paths:
         print(path)
 
 

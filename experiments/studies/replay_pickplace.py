@@ -1,4 +1,6 @@
-"""``python experiments/replay_pickplace.py RUN``: a pick-and-place run's paths on the real arm.
+"""A pick-and-place run's paths on the real arm.
+
+``python experiments/studies/replay_pickplace.py RUN``.
 
 For a ``pickplace`` or ``pickplace_case2`` run (``trajectories.npz``), every seed's pre-trained
 and learned pose reference (the DMP's output, not what a plant measured) is played through the

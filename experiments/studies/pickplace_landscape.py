@@ -1,4 +1,4 @@
-"""``python experiments/pickplace_landscape.py``: what eq. 7 pays for a shorter case-1 path.
+"""``python experiments/studies/pickplace_landscape.py``: what eq. 7 pays for a shorter case-1 path.
 
 The case-1 demo is cut into its five options (grasp, lifted, before the shelf, release,
 destination) and replayed as DMPs with the demo's own forcing terms (eq. 4 targets, no networks),

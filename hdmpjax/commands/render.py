@@ -1,4 +1,4 @@
-"""``python experiments/render.py RUN | --demo case1|case2|DEMO.npz``: an MP4 and a PNG strip of key
+"""``hdmpjax render RUN | --demo case1|case2|FILE``: an MP4 and a PNG strip of key
 frames of a pick-and-place episode, played through C MuJoCo with the env's controller.
 
 A ``viapoint`` run (paper sec. IV has no robot) is drawn instead as its 3-D paths growing step
@@ -7,8 +7,10 @@ by step (demonstration, HRL and flat DDPG of seed 0, the via-points), with matpl
 ``RUN``: the first evaluation episode of seed ``--seed-index`` of a trained pick-and-place run
 (``trajectories.npz``: ``learned_reference``, the DMP's 7-D reference, and
 ``learned_object_start``); written to ``RUN/render.mp4`` and ``RUN/render_strip.png``.
-``--demo``: the demonstration itself (``experiments/demos/ur3_pickplace_case{1,2}.npz`` or an NPZ
-with ``position``, ``orientation``, ``gripper``), no training needed; written under ``runs/``.
+``--demo``: the demonstration itself (the generated ``case1`` / ``case2`` demo, or a demo file
+with position, orientation and gripper: CSV, NPZ or UR RTDE), no training needed; written under
+``runs/``. ``improve`` and ``generalize`` runs record TCP paths, not the 7-D references that
+the scene replays: their figures (``hdmpjax plot``) show them.
 Headless GL and the ffmpeg dependency: ``hdmpjax/render.py``.
 """
 
@@ -21,9 +23,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-HERE = Path(__file__).resolve().parent
-DEMOS = HERE / "demos"
 
 
 def run_episode(run: Path, seed_index: int) -> tuple[np.ndarray, np.ndarray]:
@@ -38,6 +37,11 @@ def run_episode(run: Path, seed_index: int) -> tuple[np.ndarray, np.ndarray]:
         )
     record = run / "run.json"
     experiment = json.loads(record.read_text())["experiment"] if record.exists() else "pickplace"
+    if experiment in ("improve", "generalize"):
+        sys.exit(
+            f"error: render replays 7-D pick-and-place references; an {experiment} run records "
+            f"TCP paths only (its figures: hdmpjax plot {run})"
+        )
     data = np.load(path)
     for key in ("learned_reference", "learned_object_start"):
         if key not in data:
@@ -87,21 +91,27 @@ def viapoint_frames(run: Path, width: int, height: int, max_steps: int | None) -
 
 
 def demo_episode(demo: str, object_pos: list[float] | None) -> tuple[np.ndarray, np.ndarray]:
-    """(T + 1, 7) reference of a demo NPZ (case1, case2 or a path) and the object start."""
-    from hdmpjax.demo import ur3_demos
+    """(T + 1, 7) reference of a demo (case1, case2: generated; else a file at the UR3's
+    125 Hz) and the object start."""
+    from hdmpjax.demo import DemoError, ur3_demos
+    from hdmpjax.demo.user import load_any
     from hdmpjax.tasks.ur3_plant import pose_reference
 
-    path = DEMOS / f"ur3_pickplace_{demo}.npz" if demo in ("case1", "case2") else Path(demo)
-    if not path.exists():
-        sys.exit(f"error: demo {demo!r} not found: give case1, case2 or an NPZ file")
-    data = np.load(path)
-    missing = [k for k in ("position", "orientation", "gripper") if k not in data]
-    if missing:
-        sys.exit(f"error: {path} lacks {missing} (hdmpjax.demo.ur3_demos.write_demos format)")
-    reference = pose_reference(data["position"], data["orientation"], data["gripper"])
-    if object_pos is None:
-        case2 = "case2" in path.stem
-        object_pos = ur3_demos.OBJECT_CASE2 if case2 else ur3_demos.OBJECT_CASE1
+    cases = {"case1": (ur3_demos.OBJECT_CASE1, ur3_demos.CASE1_YAW),
+             "case2": (ur3_demos.OBJECT_CASE2, ur3_demos.CASE2_YAW)}  # fmt: skip
+    if demo in cases:
+        obj, yaw = cases[demo]
+        data = ur3_demos.pick_and_place(tuple(obj), yaw=yaw)
+    else:
+        try:
+            data = load_any(demo).resample(ur3_demos.RATE_HZ)
+        except DemoError as err:
+            sys.exit(f"error: {err} (--demo takes case1, case2 or a demo file)")
+        obj = ur3_demos.OBJECT_CASE1
+        if data.orientation is None or data.gripper is None or data.num_dims != 3:
+            sys.exit(f"error: {demo} needs 3-D positions, orientation and gripper to be played")
+    reference = pose_reference(data.position, data.orientation, data.gripper)
+    object_pos = obj if object_pos is None else object_pos
     return np.asarray(reference), np.asarray(object_pos, np.float64)
 
 

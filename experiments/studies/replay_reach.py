@@ -1,4 +1,6 @@
-"""``python experiments/replay_reach.py RUN``: a reach run's paths played through the UR3 arm.
+"""A reach run's paths played through the UR3 arm.
+
+``python experiments/studies/replay_reach.py RUN``.
 
 For an ``improve`` or ``generalize`` run (``trajectories.npz``), each DMP reference (the demo,
 and every seed's learned path) is sent to the env's own IK and position servos from the home

@@ -1,4 +1,6 @@
-"""``python experiments/reach_tracking_check.py``: does MJX tracking change ``improve``'s reward?
+"""Does MJX tracking change ``improve``'s reward?
+
+``python experiments/studies/reach_tracking_check.py``.
 
 Pre-trains the ``improve`` agent (paper V-A) on the detour demo, then runs ``--episodes``
 exploring episodes and one greedy episode with the UR3 in MJX tracking the DMP. Eq. 5's path

@@ -1,0 +1,1 @@
+"""The ``hdmpjax`` subcommands: ``train``, ``eval``, ``plot``, ``render`` (each a ``main(argv)``)."""

@@ -1,0 +1,82 @@
+"""What a run directory records of how it was made, and how every command rebuilds it.
+
+``run.json`` holds the experiment's name, the ``--set`` overrides and, for ``--demo`` runs, the
+demonstration: a byte copy in the run directory (``demo.csv`` / ``demo.npz``), its SHA-256 and
+the path it came from. ``eval``, ``plot``, ``render``, ``export`` and ``--resume`` rebuild the
+config (and the task sized to the demo) from that record through ``load_run``, so all of them
+use the run's own demo even after the original file is gone or edited.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+from hdmpjax import registry
+
+
+class RunError(ValueError):
+    """A run directory that cannot be rebuilt (no run.json, a missing or altered demo copy)."""
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def user_demo(experiment: registry.Experiment, cfg, path: Path, gripper_column: str | None):
+    """``(cfg, demo)``: the demo file at ``path`` read, checked and adapted to the experiment's
+    task (``experiment.demo``); raises ``DemoError`` naming the problem (nothing is written)."""
+    from hdmpjax.demo.user import load_any
+
+    if not experiment.demo:
+        from hdmpjax.demo import DemoError
+
+        raise DemoError(f"{experiment.name} takes no demonstration (its task defines none)")
+    demo = load_any(path, gripper_column)
+    return registry.resolve(experiment.demo)(cfg, demo, str(path))
+
+
+def demo_record(path: Path, gripper_column: str | None) -> dict:
+    """The ``run.json`` entry of a ``--demo`` file (its copy is written by ``copy_demo``)."""
+    return {
+        "file": "demo" + (Path(path).suffix or ".csv"),
+        "sha256": sha256(path),
+        "source": str(Path(path).resolve()),
+        "gripper_column": gripper_column,
+    }
+
+
+def copy_demo(path: Path, out: Path, record: dict) -> None:
+    """The demo's bytes into the run directory (atomically), checked against its hash."""
+    from hdmpjax.training import rundir
+
+    data = Path(path).read_bytes()
+    if hashlib.sha256(data).hexdigest() != record["sha256"]:
+        raise RunError(f"{path} changed while the run started; start it again")
+    rundir.atomic_write(out / record["file"], lambda fh: fh.write(data), binary=True)
+
+
+def read_record(run: Path) -> dict:
+    record = Path(run) / "run.json"
+    if not record.exists():
+        raise RunError(f"{run} is not a run directory: it has no run.json")
+    return json.loads(record.read_text())
+
+
+def load_run(run: Path):
+    """``(experiment, cfg, demo)`` of the run directory ``run``: the registry entry, the config
+    (overrides applied, task sized to the run's demo) and the demo in the runner's form (None:
+    the experiment's generated demo)."""
+    saved = read_record(run)
+    experiment, cfg = registry.load(saved["experiment"], saved["overrides"])
+    entry = saved.get("demo")
+    if not entry:
+        return experiment, cfg, None
+    copy = Path(run) / entry["file"]
+    if not copy.exists():
+        raise RunError(f"{run} was trained on a demo, but its copy {copy.name} is missing")
+    if sha256(copy) != entry["sha256"]:
+        raise RunError(f"{copy} is not the demo the run was trained on (its SHA-256 differs)")
+    cfg, demo = user_demo(experiment, cfg, copy, entry.get("gripper_column"))
+    return experiment, cfg, demo
