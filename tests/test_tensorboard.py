@@ -1,4 +1,5 @@
-"""TensorBoard event files written without TensorBoard: CRC-32C, round trip, corruption, CSVLog."""
+"""TensorBoard event files through tensorboardX: CRC-32C, golden bytes, round trip, corruption,
+CSVLog."""
 
 import csv
 import math
@@ -6,15 +7,11 @@ import struct
 
 import numpy as np
 import pytest
+from tensorboardX.crc32c import crc32c
+from tensorboardX.record_writer import masked_crc32c
 
 from hdmpjax.training.logging import CSVLog
-from hdmpjax.training.tensorboard import (
-    EventWriter,
-    crc32c,
-    masked_crc32c,
-    read_records,
-    read_scalars,
-)
+from hdmpjax.training.tensorboard import EventWriter, read_records, read_scalars
 
 
 def test_crc32c_known_vectors():

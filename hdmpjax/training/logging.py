@@ -22,11 +22,11 @@ class CSVLog:
     TensorBoard event files beside it, one TensorBoard run per agent and seed.
 
     The events go to ``<run dir>/tensorboard/<agent>/seed<s>/`` (``tensorboard --logdir
-    RUN/tensorboard``; no TensorBoard needed to write them, ``tensorboard.read_scalars`` reads
-    them), tagged by the metric keys, with the iteration as step. Each process adds new event
-    files, which begin with a session start at the first iteration they log, so TensorBoard drops
-    the points a killed process logged after its last checkpoint (as ``drop_after`` does for the
-    CSV) and merges the rest.
+    RUN/tensorboard``; written through tensorboardX, TensorBoard itself is not needed;
+    ``tensorboard.read_scalars`` reads them), tagged by the metric keys, with the iteration as
+    step. Each process adds new event files, which begin with a session start at the first
+    iteration they log, so TensorBoard drops the points a killed process logged after its last
+    checkpoint (as ``drop_after`` does for the CSV) and merges the rest.
     """
 
     def __init__(self, path: Path, tensorboard: bool = True):
@@ -83,7 +83,9 @@ class CSVLog:
         for s in range(seeds):
             events = self._writer(agent, s, first_iteration)
             for i in range(iterations):
-                events.scalars(first_iteration + i, {n: float(metrics[n][s, i]) for n in given})
+                values = {n: float(metrics[n][s, i]) for n in given}
+                events.scalars(first_iteration + i, values, flush=False)
+            events.flush()  # one fsync per seed and chunk
 
     def _writer(self, agent: str, seed: int, first_iteration: int) -> EventWriter:
         if (agent, seed) not in self._writers:
@@ -94,7 +96,7 @@ class CSVLog:
         return self._writers[agent, seed]
 
     def close(self) -> None:
-        """Closes the event files (each is flushed after every write, so this is optional)."""
+        """Closes the event files (each is flushed to disk after every write: optional)."""
         for writer in self._writers.values():
             writer.close()
         self._writers.clear()
