@@ -11,15 +11,14 @@ user has set it, importing this module (before anything imports mujoco) sets it 
 machines and Mesa's software rasteriser (llvmpipe) on CPU-only ones (Debian: ``libegl1
 libegl-mesa0 libgl1-mesa-dri``, present on the project's machines); OSMesa (``libosmesa6``) is
 the fallback. ``.ci/run`` checks that a context can be made and apt-installs the EGL packages if
-not. Video: raw RGB frames piped to the ffmpeg binary of ``imageio-ffmpeg`` (libx264, yuv420p),
-``pip install "hdmpjax[render]"``.
+not. Video: raw RGB frames written by ``imageio_ffmpeg.write_frames`` (its ffmpeg binary, libx264,
+yuv420p), ``pip install "hdmpjax[render]"``.
 """
 
 from __future__ import annotations
 
 import ctypes.util
 import os
-import subprocess
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -126,31 +125,54 @@ def frames(
     return np.stack(out).astype(np.uint8)
 
 
-def ffmpeg_exe() -> str:
-    """The ffmpeg binary of imageio-ffmpeg; RuntimeError naming the extra if it is missing."""
+def _imageio_ffmpeg():
+    """The imageio_ffmpeg module; RuntimeError naming the extra if it is missing."""
     try:
         import imageio_ffmpeg
     except ImportError as err:
         raise RuntimeError(f"writing MP4 needs imageio-ffmpeg: {INSTALL_HINT}") from err
-    return imageio_ffmpeg.get_ffmpeg_exe()
+    return imageio_ffmpeg
+
+
+def ffmpeg_exe() -> str:
+    """The ffmpeg binary of imageio-ffmpeg; RuntimeError naming the extra if it is missing."""
+    return _imageio_ffmpeg().get_ffmpeg_exe()
 
 
 def write_mp4(frames: np.ndarray, path: str | Path, fps: float = 25.0) -> Path:
-    """Writes (N, H, W, 3) uint8 frames as an H.264 MP4 (yuv420p, odd sizes padded to even)."""
-    exe = ffmpeg_exe()
+    """Writes (N, H, W, 3) uint8 frames as an H.264 MP4 (libx264 at its default CRF, yuv420p,
+    odd sizes padded to even, moov atom first) through ``imageio_ffmpeg.write_frames``.
+
+    Raises:
+      RuntimeError: imageio-ffmpeg is missing, or ffmpeg stopped or wrote no file (its own
+        messages go to stderr).
+    """
+    write_frames = _imageio_ffmpeg().write_frames
     frames = np.ascontiguousarray(frames, np.uint8)
     _, h, w, _ = frames.shape
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [
-        exe, "-y", "-loglevel", "error",
-        "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{fps}", "-i", "-",
-        "-an", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p",
-        "-movflags", "+faststart", str(path),
-    ]  # fmt: skip
-    proc = subprocess.run(cmd, input=frames.tobytes(), capture_output=True, check=False)
-    if proc.returncode != 0:
-        raise RuntimeError(f"ffmpeg failed ({proc.returncode}): {proc.stderr.decode().strip()}")
+    path.unlink(missing_ok=True)  # a failed ffmpeg must not leave an older video in place
+    writer = write_frames(
+        str(path),
+        (w, h),
+        fps=fps,
+        codec="libx264",
+        quality=None,  # no -crf: libx264's default
+        macro_block_size=1,  # no rescaling; the pad filter below makes the size even
+        ffmpeg_log_level="error",
+        output_params=["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-movflags", "+faststart"],
+    )
+    try:
+        writer.send(None)
+        for frame in frames:
+            writer.send(frame)
+    except OSError as err:
+        raise RuntimeError(f"ffmpeg failed: {err}") from err
+    finally:
+        writer.close()  # waits for ffmpeg to finish the file
+    if not path.is_file() or path.stat().st_size == 0:
+        raise RuntimeError(f"ffmpeg wrote no video to {path} (its messages are above)")
     return path
 
 
