@@ -1,6 +1,7 @@
 """The demonstration a DMP is fitted to: a validated container and its CSV / NPZ files.
 
-Host-side NumPy only. Errors are `DemoError`s naming the field, row or column at fault."""
+Host-side NumPy and SciPy only. Errors are `DemoError`s naming the field, row or column at
+fault."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
 MIN_SAMPLES = 5  # fewest samples a demonstration may have (finite differences need a few)
 MAX_JUMP_M = 0.5  # largest step (m) between consecutive positions; more suggests mm or cm
@@ -72,18 +74,11 @@ class Demonstration:
 
 
 def _slerp(time: np.ndarray, quat: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Spherical linear interpolation of sign-continuous unit quaternions at times t."""
-    i = np.clip(np.searchsorted(time, t, side="right") - 1, 0, len(time) - 2)
-    u = np.clip((t - time[i]) / (time[i + 1] - time[i]), 0.0, 1.0)[:, None]
-    q0, q1 = quat[i], quat[i + 1]
-    angle = np.arccos(np.clip(np.sum(q0 * q1, axis=1, keepdims=True), -1.0, 1.0))
-    sin = np.sin(angle)
-    near = sin < 1e-6  # (almost) equal quaternions: plain lerp is exact enough
-    safe = np.where(near, 1.0, sin)
-    w0 = np.where(near, 1.0 - u, np.sin((1.0 - u) * angle) / safe)
-    w1 = np.where(near, u, np.sin(u * angle) / safe)
-    q = w0 * q0 + w1 * q1
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
+    """Piecewise slerp (``scipy.spatial.transform.Slerp``) of unit quaternions (w, x, y, z) given
+    at ``time``, evaluated at times t in [time[0], time[-1]]; each result keeps the sign of the
+    sample it starts from."""
+    rotations = Rotation.from_quat(quat, scalar_first=True)
+    return Slerp(time, rotations)(t).as_quat(scalar_first=True)
 
 
 def _check(bad: np.ndarray, message: str, offset: int = 0) -> None:

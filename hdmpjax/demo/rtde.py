@@ -6,7 +6,7 @@ robot's base frame and its rotation as an axis-angle vector ``r = theta * u`` [r
 space- or comma-separated (the recorder's default is a space). Other columns are ignored, except
 an optional gripper column that you name (values in [0, 1], 0 open).
 
-Rotation conversion (unit quaternion ``(w, x, y, z)``):
+Rotation conversion (unit quaternion ``(w, x, y, z)``), by ``scipy.spatial.transform.Rotation``:
 
     q = (cos(theta / 2), sin(theta / 2) u),     r = 2 atan2(|v|, w) v / |v|   (w >= 0)
 """
@@ -18,6 +18,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from hdmpjax.demo.demonstration import DemoError, Demonstration, from_arrays
 
@@ -26,25 +27,23 @@ POSE_COLUMNS = tuple(f"actual_TCP_pose_{i}" for i in range(6))
 
 
 def rotvec_to_quat(r: np.ndarray) -> np.ndarray:
-    """(..., 3) axis-angle vectors to (..., 4) unit quaternions (w, x, y, z)."""
+    """(..., 3) axis-angle vectors to (..., 4) unit quaternions (w, x, y, z), w = cos(theta / 2)
+    (``scipy.spatial.transform.Rotation.from_rotvec``)."""
     r = np.asarray(r, np.float64)
-    theta = np.linalg.norm(r, axis=-1, keepdims=True)
-    half = 0.5 * theta
-    # sin(theta/2)/theta -> 1/2 - theta^2/48 as theta -> 0
-    scale = np.where(theta > 1e-8, np.sin(half) / np.maximum(theta, 1e-300), 0.5 - theta**2 / 48)
-    return np.concatenate([np.cos(half), scale * r], axis=-1)
+    if r.size == 0:
+        return np.zeros((*r.shape[:-1], 4))
+    q = Rotation.from_rotvec(r.reshape(-1, 3)).as_quat(scalar_first=True)
+    return q.reshape(*r.shape[:-1], 4)
 
 
 def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
-    """(..., 4) quaternions (w, x, y, z) to (..., 3) axis-angle vectors with angle in [0, pi]."""
+    """(..., 4) quaternions (w, x, y, z), normalised here, to (..., 3) axis-angle vectors with
+    angle in [0, pi] (``scipy.spatial.transform.Rotation.as_rotvec``)."""
     q = np.asarray(q, np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    q = np.where(q[..., :1] < 0, -q, q)
-    w, v = q[..., :1], q[..., 1:]
-    s = np.linalg.norm(v, axis=-1, keepdims=True)
-    theta = 2.0 * np.arctan2(s, w)
-    scale = np.where(s > 1e-12, theta / np.maximum(s, 1e-300), 2.0)
-    return scale * v
+    if q.size == 0:
+        return np.zeros((*q.shape[:-1], 3))
+    r = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_rotvec()
+    return r.reshape(*q.shape[:-1], 3)
 
 
 def _read_rows(path: Path) -> tuple[list[str], list[list[str]]]:

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
 from hdmpjax.demo.demonstration import Demonstration, from_arrays, save_demo
 
@@ -60,23 +61,17 @@ def min_jerk(u: np.ndarray) -> np.ndarray:
 
 def tool_quat(yaw: float) -> np.ndarray:
     """Quaternion (wxyz) of the horizontal tool: tool z = (cos ψ, sin ψ, 0), tool y = +z, tool x =
-    y × z."""
-    base = np.array([0.5, 0.5, 0.5, 0.5])  # tool z = +x, tool x = +y, tool y = +z
-    c, s = np.cos(yaw / 2), np.sin(yaw / 2)
-    w, x, y, z = base
-    return np.array([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w])
+    y × z; the base orientation (tool z = +x, tool x = +y, tool y = +z) yawed by ψ about world z.
+    """
+    base = Rotation.from_quat([0.5, 0.5, 0.5, 0.5], scalar_first=True)
+    return (Rotation.from_euler("z", yaw) * base).as_quat(scalar_first=True)
 
 
 def _slerp(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Slerp between two unit quaternions at fractions s (shortest arc)."""
-    dot = float(np.dot(q0, q1))
-    q1 = -q1 if dot < 0 else q1
-    angle = np.arccos(min(abs(dot), 1.0))
-    if angle < 1e-9:
-        return np.repeat(q0[None], len(s), axis=0)
-    w0 = np.sin((1 - s) * angle) / np.sin(angle)
-    w1 = np.sin(s * angle) / np.sin(angle)
-    return w0[:, None] * q0 + w1[:, None] * q1
+    """Slerp (``scipy.spatial.transform.Slerp``, shortest arc) from unit quaternion q0 to q1 (wxyz)
+    at fractions s in [0, 1]; the results keep q0's sign."""
+    ends = Rotation.from_quat(np.stack([q0, q1]), scalar_first=True)
+    return Slerp([0.0, 1.0], ends)(s).as_quat(scalar_first=True)
 
 
 def _compose(
