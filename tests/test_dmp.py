@@ -1,5 +1,6 @@
 """DMP integration and fitting: oracles, properties and reproduction bounds."""
 
+import chex
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -108,6 +109,8 @@ def test_rbf_fit_reproduces_detour_demo_within_1mm(formulation):
     demo = detour_demo()
     rbf = dmp.fit_rbf(system, demo, DT, num_basis=50)
     ys = dmp.rollout_task(system, rbf.task, rbf.forcing, demo.shape[0] - 1, DT)
+    chex.assert_shape(rbf.weights, (demo.shape[1], 50))
+    chex.assert_shape(ys, demo.shape)
     assert dmp.rmse(ys, demo) <= 1e-3
 
 
@@ -117,6 +120,8 @@ def test_mlp_fit_reproduces_detour_demo_within_1mm():
     demo = detour_demo()
     net, losses = jax.jit(lambda k: dmp.fit_mlp(k, system, demo, DT))(jax.random.PRNGKey(0))
     ys = dmp.rollout_task(system, net.task, net.forcing, demo.shape[0] - 1, DT)
+    chex.assert_tree_all_finite((net.variables, losses))
+    chex.assert_shape(ys, demo.shape)
     assert float(losses[-1]) < 1e-2 * float(losses[0])
     assert dmp.rmse(ys, demo) <= 1e-3
 
@@ -134,6 +139,18 @@ def test_equal_height_dimension_keeps_its_shape_under_paper_scaling():
     moved = rbf.task.replace(g=rbf.task.g + jnp.array([0.1, 0.0, 0.0]))
     ys = dmp.rollout_task(system, moved, rbf.forcing, 150, DT)
     assert float(jnp.max(ys[:, 2])) > 0.14  # the lift survives a changed goal
+
+
+def test_shape_mismatches_are_named_not_broadcast():
+    """A forcing term of the wrong length, mismatched start / goal and a 1-D demonstration raise
+    chex's AssertionError naming the shapes (the forcing one would broadcast silently)."""
+    system, x0, mask = dmp.DMPSystem(), jnp.zeros(3), jnp.ones(3, bool)
+    with pytest.raises(AssertionError, match=r"forcing\(s\) must return one value per dim"):
+        dmp.rollout(system, lambda s: jnp.ones(1), x0, jnp.ones(3), 1.0, mask, 10, DT)
+    with pytest.raises(AssertionError, match=r"\(3,\).*\(2,\)"):
+        dmp.rollout(system, lambda s: jnp.ones(3), x0, jnp.ones(2), 1.0, mask, 10, DT)
+    with pytest.raises(AssertionError, match="rank"):
+        dmp.fit_rbf(system, detour_demo()[:, 0], DT)
 
 
 def test_changed_goal_is_reached_and_shape_scales():

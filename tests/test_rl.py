@@ -1,5 +1,6 @@
 """Replay buffer, DDPG targets and updates, pre-training regression."""
 
+import chex
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -43,6 +44,20 @@ def test_buffer_rejects_batch_larger_than_capacity():
         replay.add(replay.init(example, 2), transition(3))
 
 
+def test_buffer_rejects_misshaped_batches():
+    """Rows without the batch axis, a wrong feature size or a wrong ``valid`` length raise
+    instead of being broadcast into the ring."""
+    example = jax.tree_util.tree_map(lambda x: x[0], transition(1))
+    buf = replay.init(example, capacity=8)
+    with pytest.raises(AssertionError):
+        replay.add(buf, example)  # one transition without its leading axis
+    with pytest.raises(AssertionError):
+        replay.add(buf, transition(4)._replace(obs=jnp.zeros((4, 1))))
+    with pytest.raises(AssertionError):
+        replay.add(buf, transition(4), valid=jnp.ones(3, bool))
+    chex.assert_trees_all_equal_shapes(replay.add(buf, transition(4)), buf)
+
+
 def make_learner(cfg):
     learner = DDPG(Actor(action_dim=1), Critic(hidden=(16,)), cfg)
     tr = transition(8)
@@ -80,6 +95,7 @@ def test_critic_learns_a_constant_reward_bandit():
     step = jax.jit(lambda s, k: learner.update(s, batch, k))
     for k in jax.random.split(jax.random.PRNGKey(3), 300):
         state, metrics = step(state, k)
+    chex.assert_tree_all_finite((state, metrics))
     q = learner.q_value(state.critic, batch.obs, batch.action)
     np.testing.assert_allclose(np.asarray(q), 1.0, atol=0.1)
 

@@ -10,6 +10,7 @@ accelerations ``(xd_{n+1} - xd_n) / dt``. Target ``n`` belongs to the phase ``s_
 
 from __future__ import annotations
 
+import chex
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -36,8 +37,12 @@ class DMPTask:
 def task_from_positions(
     positions: Array, dt: float, min_amplitude: float = 0.01, xd0: Array | None = None
 ) -> DMPTask:
-    """The DMP task of a (T, D) trajectory: ``x0 = x(0)``, ``g = x(T)``, ``tau = (T - 1) dt``."""
+    """The DMP task of a (T, D) trajectory: ``x0 = x(0)``, ``g = x(T)``, ``tau = (T - 1) dt``.
+
+    AssertionError (``chex``) if ``positions`` is not 2-D (a (T,) path must be given as (T, 1)).
+    """
     positions = jnp.asarray(positions)
+    chex.assert_rank(positions, 2)
     x0, g = positions[0], positions[-1]
     return DMPTask(
         x0=x0,

@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Literal
 
+import chex
 import jax
 import jax.numpy as jnp
 from flax import struct
@@ -153,12 +154,21 @@ def rollout(
 
     Returns:
       (num_steps + 1, D) positions, the start included.
+
+    Raises:
+      AssertionError (``chex``): x0 is not (D,), g / scaled / xd0 / reference differ from its
+        shape, or ``forcing`` returns a shape other than (D,) (which would broadcast silently).
     """
     xd0 = jnp.zeros_like(x0) if xd0 is None else xd0
+    chex.assert_rank(x0, 1)
+    given = [a for a in (reference,) if a is not None]
+    chex.assert_equal_shape([x0, g, scaled, xd0, *given])
     init = DMPState(x=x0, v=tau * xd0, s=jnp.ones((), x0.dtype))
 
     def body(state: DMPState, _) -> tuple[DMPState, Array]:
-        nxt = step(system, x0, g, tau, scaled, state, forcing(state.s), dt, reference)
+        f = forcing(state.s)
+        chex.assert_shape(f, x0.shape, custom_message="forcing(s) must return one value per dim")
+        nxt = step(system, x0, g, tau, scaled, state, f, dt, reference)
         return nxt, nxt.x
 
     _, xs = jax.lax.scan(body, init, length=num_steps)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import chex
 import jax
 import jax.numpy as jnp
 from flax import struct
@@ -39,11 +40,19 @@ def add(buffer: BufferState, batch: Any, valid: Array | None = None) -> BufferSt
 
     ``valid`` (n,) bool, optional: only those rows are written, packed in order (a row that is
     not valid, e.g. from a non-finite episode, never reaches the buffer).
+
+    Raises:
+      ValueError: n > capacity.
+      AssertionError (``chex``): a leaf of ``batch`` is not (n, *that leaf's example shape), or
+        ``valid`` is not (n,) (``.at[].set`` would otherwise broadcast or drop rows silently).
     """
     n = jax.tree_util.tree_leaves(batch)[0].shape[0]
     capacity = buffer.capacity
     if n > capacity:
         raise ValueError(f"batch of {n} transitions does not fit a buffer of {capacity}")
+    jax.tree_util.tree_map(lambda d, b: chex.assert_shape(b, (n, *d.shape[1:])), buffer.data, batch)
+    if valid is not None:
+        chex.assert_shape(valid, (n,))
     if valid is None:
         index, count = (buffer.position + jnp.arange(n)) % capacity, n
     else:
