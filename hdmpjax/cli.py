@@ -3,8 +3,8 @@
 Commands: ``train EXP`` (``--demo FILE``, ``--resume RUN``, ``--list``), ``eval RUN``,
 ``plot RUN``, ``render RUN``, ``export RUN``, ``fit DEMO`` and ``bench``. ``fit`` reads any
 demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``) or a UR RTDE recording (recognised by
-its ``actual_TCP_pose_0`` column); ``export`` writes a pick-and-place run's learned reference in
-those RTDE columns at 125 Hz. ``bench`` runs ``experiments/benchmark.py`` of a source checkout.
+its ``actual_TCP_pose_0`` column); ``export`` writes a pick-and-place or improve run's learned
+reference in those RTDE columns at 125 Hz. ``bench`` runs ``experiments/benchmark.py`` of a source checkout.
 """
 
 from __future__ import annotations
@@ -60,7 +60,8 @@ def fit(args: argparse.Namespace) -> None:
 
 
 def export(args: argparse.Namespace) -> None:
-    """Writes a pick-and-place run's learned TCP reference as an RTDE-column CSV at 125 Hz."""
+    """Writes a pick-and-place or ``improve`` run's learned TCP reference (the greedy policy's
+    DMP output of one seed) as an RTDE-column CSV at 125 Hz, for servoL on the robot."""
     import numpy as np
 
     from hdmpjax.demo import from_arrays
@@ -72,7 +73,10 @@ def export(args: argparse.Namespace) -> None:
         sys.exit(f"error: {args.run} has no trajectories.npz: not a finished run directory")
     data = np.load(path)
     if "learned_reference" not in data:
-        sys.exit(f"error: {path} has no 'learned_reference' (not a pick-and-place run, or older)")
+        sys.exit(
+            f"error: {path} has no 'learned_reference' (export takes pickplace, baseline and "
+            "improve runs)"
+        )
     refs = data["learned_reference"]
     if not 0 <= args.seed_index < len(refs):
         sys.exit(f"error: --seed-index {args.seed_index} out of range: {len(refs)} seeds")

@@ -1,1 +1,1 @@
-"""The ``hdmpjax`` subcommands: ``train``, ``eval``, ``plot``, ``render`` (each a ``main(argv)``)."""
+"""The ``hdmpjax`` subcommands ``train``, ``eval``, ``plot`` and ``render``: each a ``main(argv)``."""

@@ -9,8 +9,8 @@ by step (demonstration, HRL and flat DDPG of seed 0, the via-points), with matpl
 ``learned_object_start``); written to ``RUN/render.mp4`` and ``RUN/render_strip.png``.
 ``--demo``: the demonstration itself (the generated ``case1`` / ``case2`` demo, or a demo file
 with position, orientation and gripper: CSV, NPZ or UR RTDE), no training needed; written under
-``runs/``. ``improve`` and ``generalize`` runs record TCP paths, not the 7-D references that
-the scene replays: their figures (``hdmpjax plot``) show them.
+``runs/``. An ``improve`` run's learned reach is replayed with its held tool orientation; a
+``generalize`` run's four targets are drawn by ``hdmpjax plot``.
 Headless GL and the ffmpeg dependency: ``hdmpjax/render.py``.
 """
 
@@ -37,10 +37,10 @@ def run_episode(run: Path, seed_index: int) -> tuple[np.ndarray, np.ndarray]:
         )
     record = run / "run.json"
     experiment = json.loads(record.read_text())["experiment"] if record.exists() else "pickplace"
-    if experiment in ("improve", "generalize"):
+    if experiment == "generalize":
         sys.exit(
-            f"error: render replays 7-D pick-and-place references; an {experiment} run records "
-            f"TCP paths only (its figures: hdmpjax plot {run})"
+            f"error: render replays one reference per seed; a generalize run holds four targets' "
+            f"TCP paths per seed (its figure: hdmpjax plot {run})"
         )
     data = np.load(path)
     for key in ("learned_reference", "learned_object_start"):

@@ -18,7 +18,7 @@ from hdmpjax.demo import ur3_demos
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
-from hdmpjax.tasks.ur3_plant import make_plant
+from hdmpjax.tasks.ur3_plant import make_plant, pose_reference
 from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training import rundir
 from hdmpjax.training.logging import CSVLog
@@ -50,6 +50,19 @@ class ReachConfig(ViaPointConfig):
         num_envs=1024, iterations=60, iterations_per_chunk=10, meta_updates=32, actor_delay=10
     )
     goal_margin: float = 0.05
+
+
+def replayable(references: np.ndarray, quat: np.ndarray) -> dict:
+    """The learned (seeds, T + 1, 3) TCP references as the 7-D pose references that ``hdmpjax
+    render`` replays and ``hdmpjax export`` writes (the held tool orientation ``quat``, gripper
+    open), and the scene's untouched cylinder as the object start."""
+    seeds, steps = references.shape[:2]
+    quats = np.broadcast_to(np.asarray(quat, np.float64), (steps, 4))
+    poses = [pose_reference(r, quats, np.zeros(steps)) for r in references]
+    return {
+        "learned_reference": np.asarray(poses, np.float64),
+        "learned_object_start": np.tile(ur3_demos.OBJECT_CASE1, (seeds, 1)),
+    }
 
 
 def reach_demonstration(cfg: ReachConfig):
@@ -98,6 +111,12 @@ def run_reach(cfg: ReachConfig, out: Path, resume: bool = False, demo=None) -> d
         "wall_s": time.time() - start,
         "episodes_per_s": trained["iterations"] * cfg.train.num_envs * cfg.seeds / train_s,
     }
-    rundir.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, learned=learned)
+    rundir.savez(
+        out / "trajectories.npz",
+        demo=demo,
+        pretrained=pre_positions,
+        learned=learned,
+        **replayable(np.asarray(final.references), demo_full.orientation[0]),
+    )
     rundir.write_json(out / "summary.json", summary)
     return summary
