@@ -106,8 +106,14 @@ def _csv_rows(n: int = 6, start: int = 0) -> str:
 
 
 CSV_CASES = {
-    "nan": ("t,x,y\n" + _csv_rows(3) + "0.3,nan,0.0\n" + _csv_rows(6, 4), r"position.*NaN.*row 3"),
-    "three_samples": ("t,x,y\n" + _csv_rows(3), r"too few samples: 3"),
+    "nan": (
+        "t,x,y\n" + _csv_rows(3) + "0.3,nan,0.0\n" + _csv_rows(6, 4),
+        r"nan\.csv: column 'x' is not finite \(NaN\) at row 3 \(line 5\)",
+    ),
+    "three_samples": (
+        "t,x,y\n" + _csv_rows(3),
+        r"three_samples\.csv: too few samples: 3; .* at least MIN_SAMPLES = 5",
+    ),
     "duplicated_time": ("t,x\n0,0\n0.1,0\n0.1,0\n0.2,0\n0.3,0\n", r"duplicated timestamp at row 2"),
     "decreasing_time": (
         "t,x\n0,0\n0.1,0\n0.2,0\n0.15,0\n0.3,0\n",
@@ -141,6 +147,54 @@ def test_bad_csv_raises(tmp_path: Path, case: str) -> None:
         load_demo(path)
 
 
+FILE_CASES = {
+    "binary.csv": (
+        b"\xcc\x01\xff" * 40,
+        r"binary\.csv: not a text CSV file \(byte 0xcc at offset 0",
+    ),
+    "nul.csv": (b"t,x\n0,\x000\n", r"nul\.csv: not a text CSV file \(it contains NUL bytes\)"),
+    "empty.csv": (b"", r"empty\.csv: empty file"),
+    "blank.csv": (b"\n  \n\r\n", r"blank\.csv: empty file"),
+    "commas.csv": (b",,\n,\n", r"commas\.csv: no header row"),
+    "empty.npz": (b"", r"empty\.npz: empty file"),
+    "header_only.csv": (
+        b"t,x,y\n",
+        r"header_only\.csv: too few samples: 0; .* at least MIN_SAMPLES",
+    ),
+    "inf.csv": (
+        ("t,x,y,z\n" + "".join(f"{i},0,0,{'-inf' if i == 7 else 0}\n" for i in range(9))).encode(),
+        r"inf\.csv: column 'z' is not finite \(-inf\) at row 7 \(line 9\)",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(FILE_CASES))
+def test_file_errors_name_the_file_and_the_fault(tmp_path: Path, name: str) -> None:
+    data, message = FILE_CASES[name]
+    (tmp_path / name).write_bytes(data)
+    with pytest.raises(DemoError, match=message):
+        load_demo(tmp_path / name)
+
+
+def test_a_bom_is_dropped(tmp_path: Path) -> None:
+    path = _write(tmp_path / "bom.csv", "\ufefft,x\n" + _csv_rows(6).replace(",0.0\n", "\n"))
+    assert load_demo(path).num_samples == 6
+
+
+def test_npz_validation_errors_name_the_file_and_column(tmp_path: Path) -> None:
+    t = np.linspace(0, 1, 6)
+    position = np.zeros((6, 3))
+    position[4, 1] = np.nan
+    np.savez(tmp_path / "nan.npz", time=t, position=position)
+    with pytest.raises(
+        DemoError, match=r"nan\.npz: position: column 'y' is not finite \(NaN\) at row 4"
+    ):
+        load_demo(tmp_path / "nan.npz")
+    np.savez(tmp_path / "short.npz", time=t[:2], position=position[:2])
+    with pytest.raises(DemoError, match=r"short\.npz: too few samples: 2; .* MIN_SAMPLES = 5"):
+        load_demo(tmp_path / "short.npz")
+
+
 def test_bad_npz_keys(tmp_path: Path) -> None:
     t = np.linspace(0, 1, 6)
     np.savez(tmp_path / "extra.npz", time=t, position=t[:, None], velocity=t)
@@ -166,7 +220,8 @@ def test_unknown_suffix_and_missing_file(tmp_path: Path) -> None:
         ({"position": np.zeros((5, 2))}, r"position: expected shape \(6, D\)"),
         ({"orientation": np.ones((6, 3))}, r"orientation: expected shape \(6, 4\)"),
         ({"gripper": np.zeros(5)}, r"gripper: expected shape"),
-        ({"time": np.array([0, 1, 2, 3, 4, np.inf])}, r"time: non-finite.*row 5"),
+        ({"time": np.array([0, 1, 2, 3, 4, np.inf])}, r"time is not finite \(inf\) at row 5"),
+        ({"orientation": np.full((6, 4), np.nan)}, r"orientation: column 'qw' is not finite"),
     ],
 )
 def test_bad_arrays_raise(kwargs: dict, message: str) -> None:

@@ -4,8 +4,16 @@ import numpy as np
 import pytest
 
 from hdmpjax.demo import DemoError
-from hdmpjax.demo.rtde import load_rtde_csv, quat_to_rotvec, rotvec_to_quat, save_rtde_csv
+from hdmpjax.demo.rtde import (
+    is_rtde_csv,
+    load_rtde_csv,
+    quat_to_rotvec,
+    rotvec_to_quat,
+    save_rtde_csv,
+)
 from hdmpjax.demo.ur3_demos import pick_and_place
+
+POSE = [f"actual_TCP_pose_{i}" for i in range(6)]
 
 
 def test_rotvec_quaternion_round_trip_including_small_and_half_turn_angles():
@@ -59,7 +67,7 @@ def test_500hz_comma_separated_recording_is_resampled_to_125hz(tmp_path):
             + "\n"
             + "0 0 0 0 0 0 0\n" * 2
             + "0.016 nan 0 0 0 0 0\n",
-            "NaN or inf in the TCP pose at line 4",
+            r"bad\.csv: column 'actual_TCP_pose_0' is not finite \(NaN\) at row 2 \(line 4\)",
         ),
         (
             "timestamp " + " ".join(f"actual_TCP_pose_{i}" for i in range(6)) + "\n0 a 0 0 0 0 0\n",
@@ -72,6 +80,32 @@ def test_bad_recordings_name_the_problem(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(DemoError, match=message):
         load_rtde_csv(path)
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        (b"", r"rec\.csv: empty file"),
+        (b"\x89PNG\r\n\x1a\n\x00\x00", r"rec\.csv: not a text CSV file"),
+        (b"\xff\xfe\x00t", r"rec\.csv: not a text CSV file \(byte 0xff at offset 0"),
+    ],
+)
+def test_empty_or_binary_recordings_name_the_file(tmp_path, data, message):
+    path = tmp_path / "rec.csv"
+    path.write_bytes(data)
+    with pytest.raises(DemoError, match=message):
+        load_rtde_csv(path)
+    assert not is_rtde_csv(path)
+
+
+def test_missing_recording_and_validation_errors_name_the_file(tmp_path):
+    with pytest.raises(DemoError, match=r"nowhere\.csv: no such file"):
+        load_rtde_csv(tmp_path / "nowhere.csv")
+    path = tmp_path / "short.csv"
+    path.write_text("timestamp " + " ".join(POSE) + "\n" + "0 0 0 0 0 0 0\n")
+    with pytest.raises(DemoError, match=r"short\.csv: too few samples: 1; .* MIN_SAMPLES = 5"):
+        load_rtde_csv(path)
+    assert is_rtde_csv(path) and not is_rtde_csv(tmp_path / "nowhere.csv")
 
 
 def test_named_gripper_column_must_exist(tmp_path):

@@ -1,11 +1,14 @@
 """The demonstration a DMP is fitted to: a validated container and its CSV / NPZ files.
 
-Host-side NumPy only. Errors are `DemoError`s naming the field, row or column at fault."""
+Host-side NumPy only. Errors are `DemoError`s naming the file (when read from one) and the
+field, column, row or line at fault."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
+import io
 import os
 import zipfile
 import zlib
@@ -19,6 +22,7 @@ POSITION_COLUMNS = ("x", "y", "z")
 QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
 CSV_COLUMNS = ("t", *POSITION_COLUMNS, *QUAT_COLUMNS, "gripper")
 NPZ_KEYS = ("time", "position", "orientation", "gripper")
+FIELD_COLUMNS = {"position": POSITION_COLUMNS, "orientation": QUAT_COLUMNS}
 
 
 class DemoError(ValueError):
@@ -86,6 +90,59 @@ def _slerp(time: np.ndarray, quat: np.ndarray, t: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
+@contextlib.contextmanager
+def file_errors(path: Path):
+    """Prefixes the message of a DemoError raised inside the block with ``{path}: ``."""
+    try:
+        yield
+    except DemoError as err:
+        if str(err).startswith(f"{path}: "):
+            raise
+        raise DemoError(f"{path}: {err}") from None
+
+
+def read_text(path: Path) -> str:
+    """The text of a UTF-8 file (a byte-order mark is dropped).
+
+    Raises:
+        DemoError: Naming the file when it cannot be read, is empty (or only blank lines), or is
+            not text (bytes that are not UTF-8, or NUL bytes).
+    """
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise DemoError(f"{path}: cannot read the file ({err.strerror or err})") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise DemoError(
+            f"{path}: not a text CSV file (byte 0x{data[err.start]:02x} at offset {err.start} "
+            "is not UTF-8)"
+        ) from None
+    if "\x00" in text:
+        raise DemoError(f"{path}: not a text CSV file (it contains NUL bytes)")
+    if not text.strip():
+        raise DemoError(f"{path}: empty file")
+    return text
+
+
+def nonfinite_name(value: float) -> str:
+    """'NaN', 'inf' or '-inf'."""
+    return "NaN" if np.isnan(value) else f"{value}"
+
+
+def _first_nonfinite(name: str, a: np.ndarray) -> None:
+    """Raises DemoError naming the column and row of the first NaN / inf of field ``a``."""
+    bad = ~np.isfinite(a.reshape(a.shape[0], -1))
+    if not bad.any():
+        return
+    row, col = (int(i) for i in np.argwhere(bad)[0])
+    value = a.reshape(a.shape[0], -1)[row, col]
+    columns = FIELD_COLUMNS.get(name)
+    where = f"{name}: column {columns[col]!r}" if columns else name
+    raise DemoError(f"{where} is not finite ({nonfinite_name(value)}) at row {row}")
+
+
 def _check(bad: np.ndarray, message: str, offset: int = 0) -> None:
     """Raises DemoError(message) with {row} = first flagged index + offset, if any is flagged."""
     if np.any(bad):
@@ -104,9 +161,12 @@ def validate(demo: Demonstration) -> Demonstration:
     Returns:
         The validated Demonstration.
 
+    Rows in the messages count samples from 0.
+
     Raises:
-        DemoError: On a shape mismatch, < MIN_SAMPLES samples, NaN / inf, time not strictly
-            increasing, a zero-norm quaternion, gripper outside [0, 1] or a jump > MAX_JUMP_M m.
+        DemoError: On a shape mismatch, < MIN_SAMPLES samples, NaN / inf (column and row named),
+            time not strictly increasing, a zero-norm quaternion, gripper outside [0, 1] or a
+            jump > MAX_JUMP_M m.
     """
     time = np.array(demo.time, dtype=np.float64)  # copies, so the caller's arrays stay writable
     pos = np.array(demo.position, dtype=np.float64)
@@ -123,10 +183,11 @@ def validate(demo: Demonstration) -> Demonstration:
             if fields[name].shape != shape:
                 raise DemoError(f"{name}: expected shape {shape}, got {fields[name].shape}")
     if n < MIN_SAMPLES:
-        raise DemoError(f"too few samples: {n} < MIN_SAMPLES = {MIN_SAMPLES}")
+        raise DemoError(
+            f"too few samples: {n}; a demonstration needs at least MIN_SAMPLES = {MIN_SAMPLES}"
+        )
     for name, a in fields.items():
-        finite = np.isfinite(a.reshape(n, -1)).all(axis=1)
-        _check(~finite, f"{name}: non-finite value (NaN or inf) at row {{row}}")
+        _first_nonfinite(name, a)
     steps = np.diff(time)
     _check(steps < 0, "time: decreasing timestamp at row {row}; it must strictly increase", 1)
     _check(steps == 0, "time: duplicated timestamp at row {row}; it must strictly increase", 1)
@@ -192,11 +253,13 @@ def _parse_row(path: Path, lineno: int, header: list[str], row: list[str]) -> li
 
 def _read_csv(path: Path) -> Demonstration:
     try:
-        with path.open(newline="") as f:
-            rows = list(csv.reader(f))
-    except (UnicodeDecodeError, csv.Error) as e:
+        rows = list(csv.reader(io.StringIO(read_text(path), newline="")))
+    except csv.Error as e:
         raise DemoError(f"{path}: not a readable CSV file ({e})") from None
-    header = [c.strip() for c in rows[0]] if rows else []
+    first = next((i for i, row in enumerate(rows) if any(cell.strip() for cell in row)), None)
+    if first is None:
+        raise DemoError(f"{path}: no header row (every cell is empty)")
+    header = [c.strip() for c in rows[first]]
     _check_names(path, header, CSV_COLUMNS, "column")
     pos_cols = [c for c in POSITION_COLUMNS if c in header]
     if pos_cols != list(POSITION_COLUMNS[: len(pos_cols)]):
@@ -204,20 +267,33 @@ def _read_csv(path: Path) -> Demonstration:
     quat_cols = [c for c in QUAT_COLUMNS if c in header]
     if quat_cols and len(quat_cols) != 4:
         raise DemoError(f"{path}: orientation needs all of {list(QUAT_COLUMNS)}, got {quat_cols}")
-    data = [
-        _parse_row(path, lineno, header, row)
-        for lineno, row in enumerate(rows[1:], start=2)
+    lines = [  # (line number, cells); a line number counts CSV records
+        (lineno, row)
+        for lineno, row in enumerate(rows[first + 1 :], start=first + 2)
         if any(cell.strip() for cell in row)  # skip blank lines
     ]
+    data = [_parse_row(path, lineno, header, row) for lineno, row in lines]
     table = np.array(data, dtype=np.float64).reshape(len(data), len(header))
+    bad = np.argwhere(~np.isfinite(table))
+    if len(bad):
+        row, c = (int(i) for i in bad[0])
+        raise DemoError(
+            f"{path}: column {header[c]!r} is not finite ({nonfinite_name(table[row, c])}) "
+            f"at row {row} (line {lines[row][0]})"
+        )
     col = dict(zip(header, table.T, strict=True))
     quat = np.stack([col[c] for c in QUAT_COLUMNS], axis=1) if quat_cols else None
-    return from_arrays(col["t"], np.stack([col[c] for c in pos_cols], 1), quat, col.get("gripper"))
+    with file_errors(path):
+        return from_arrays(
+            col["t"], np.stack([col[c] for c in pos_cols], 1), quat, col.get("gripper")
+        )
 
 
 def _read_npz(path: Path) -> Demonstration:
     unreadable = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
     unreadable += (NotImplementedError, RuntimeError, OverflowError, MemoryError)  # zip flags
+    if path.stat().st_size == 0:
+        raise DemoError(f"{path}: empty file")
     try:
         loaded = np.load(path, allow_pickle=False)
         if not isinstance(loaded, np.lib.npyio.NpzFile):  # a bare .npy array
@@ -227,7 +303,8 @@ def _read_npz(path: Path) -> Demonstration:
     except unreadable as e:  # random or damaged bytes: zip, CRC, header or decompression errors
         raise DemoError(f"{path}: not a readable .npz file ({type(e).__name__}: {e})") from None
     _check_names(path, list(arrays), NPZ_KEYS, "key")
-    return from_arrays(**arrays)
+    with file_errors(path):
+        return from_arrays(**arrays)
 
 
 def load_demo(path: str | os.PathLike) -> Demonstration:
@@ -241,7 +318,8 @@ def load_demo(path: str | os.PathLike) -> Demonstration:
         The validated Demonstration.
 
     Raises:
-        DemoError: On a missing file, an unknown suffix, column or key, or invalid data.
+        DemoError: Naming the file: on a missing, empty or non-text file, an unknown suffix,
+            column or key, or invalid data (see `validate`).
     """
     path = Path(path)
     suffix = _suffix(path)

@@ -19,7 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
-from hdmpjax.demo.demonstration import DemoError, Demonstration, from_arrays
+from hdmpjax.demo.demonstration import (
+    DemoError,
+    Demonstration,
+    file_errors,
+    from_arrays,
+    nonfinite_name,
+    read_text,
+)
 
 TIME_COLUMN = "timestamp"
 POSE_COLUMNS = tuple(f"actual_TCP_pose_{i}" for i in range(6))
@@ -47,18 +54,31 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
     return scale * v
 
 
-def _read_rows(path: Path) -> tuple[list[str], list[list[str]]]:
+def _read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    """The header and the (line number, cells) of each non-blank line after it."""
+    lines = [(n, line) for n, line in enumerate(read_text(path).splitlines(), 1) if line.strip()]
+    delimiter = "," if "," in lines[0][1] else None
+    split = (lambda s: next(csv.reader([s]), [])) if delimiter else str.split
     try:
-        text = path.read_text()
-        lines = [line for line in text.splitlines() if line.strip()]
-        if not lines:
-            raise DemoError(f"{path}: empty file")
-        delimiter = "," if "," in lines[0] else None
-        split = (lambda s: next(csv.reader([s]), [])) if delimiter else str.split
-        header = [h.strip() for h in split(lines[0])]
-        return header, [split(line) for line in lines[1:]]
-    except (UnicodeDecodeError, csv.Error) as e:
+        header = [h.strip() for h in split(lines[0][1])]
+        return header, [(n, split(line)) for n, line in lines[1:]]
+    except csv.Error as e:
         raise DemoError(f"{path}: not a readable CSV file ({e})") from None
+
+
+def is_rtde_csv(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a readable .csv text file whose first line names ``actual_TCP_pose_0``.
+
+    Never raises: an unreadable file is not an RTDE recording (`load_demo` then names the fault).
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".csv" or not path.is_file():
+        return False
+    try:
+        first = read_text(path).lstrip().splitlines()[0]
+    except DemoError:
+        return False
+    return POSE_COLUMNS[0] in first
 
 
 def load_rtde_csv(
@@ -67,12 +87,13 @@ def load_rtde_csv(
     """Reads an RTDE recording; returns a validated demonstration resampled to ``rate_hz``.
 
     Raises:
-      DemoError: a missing file or column (named), a non-numeric cell (row named), or anything
-        `validate` rejects (NaN, too few samples, non-monotonic time, jumps of metres...).
+      DemoError: naming the file: a missing, empty or non-text file, a missing column (named), a
+        non-numeric or non-finite cell (column and line named), or anything `validate` rejects
+        (too few samples, non-monotonic time, jumps of metres...).
     """
     path = Path(path)
-    if not path.exists():
-        raise DemoError(f"no demonstration file at {path}")
+    if not path.is_file():
+        raise DemoError(f"{path}: no such file")
     header, rows = _read_rows(path)
     wanted = (TIME_COLUMN, *POSE_COLUMNS) + ((gripper_column,) if gripper_column else ())
     missing = [c for c in wanted if c not in header]
@@ -84,21 +105,26 @@ def load_rtde_csv(
         )
     index = [header.index(c) for c in wanted]
     values = np.empty((len(rows), len(index)))
-    for r, row in enumerate(rows):
+    for r, (line, row) in enumerate(rows):
         if len(row) != len(header):
-            raise DemoError(f"{path}: line {r + 2} has {len(row)} cells, the header {len(header)}")
+            raise DemoError(f"{path}: line {line} has {len(row)} cells, the header {len(header)}")
         try:
             values[r] = [float(row[i]) for i in index]
         except ValueError as err:
-            raise DemoError(f"{path}: line {r + 2}: non-numeric value ({err})") from None
+            raise DemoError(f"{path}: line {line}: non-numeric value ({err})") from None
+    bad = np.argwhere(~np.isfinite(values))
+    if len(bad):
+        r, c = (int(i) for i in bad[0])
+        raise DemoError(
+            f"{path}: column {wanted[c]!r} is not finite ({nonfinite_name(values[r, c])}) "
+            f"at row {r} (line {rows[r][0]})"
+        )
     time = values[:, 0] - values[0, 0] if len(values) else values[:, 0]
     pose = values[:, 1:7]
-    if not np.all(np.isfinite(pose)):
-        row = int(np.nonzero(~np.all(np.isfinite(pose), axis=1))[0][0])
-        raise DemoError(f"{path}: NaN or inf in the TCP pose at line {row + 2}")
     gripper = values[:, 7] if gripper_column else None
-    demo = from_arrays(time, pose[:, :3], rotvec_to_quat(pose[:, 3:]), gripper)
-    return demo.resample(rate_hz) if rate_hz else demo
+    with file_errors(path):
+        demo = from_arrays(time, pose[:, :3], rotvec_to_quat(pose[:, 3:]), gripper)
+        return demo.resample(rate_hz) if rate_hz else demo
 
 
 def save_rtde_csv(demo: Demonstration, path: str | os.PathLike, gripper_column: str = "gripper"):
