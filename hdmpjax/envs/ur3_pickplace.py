@@ -26,8 +26,8 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from flax import struct
-from mujoco import mjx
 
+from hdmpjax.envs._mjx import mjx
 from hdmpjax.robot import kinematics
 from hdmpjax.typing import Array, Float
 
