@@ -26,6 +26,7 @@ import numpy as np
 
 from hdmpjax import dmp
 from hdmpjax.demo.generators import poor_detour
+from hdmpjax.rl.regression import fit_mlp
 
 DT = 1.0 / 125.0
 
@@ -49,9 +50,7 @@ def bench_dmp(batches: list[int]) -> list[dict]:
     num_steps = demo.shape[0] - 1
     system = dmp.DMPSystem()
     rbf = dmp.fit_rbf(system, demo, DT, num_basis=50)
-    net, _ = jax.jit(lambda k: dmp.fit_mlp(k, system, demo, DT, num_iters=2000))(
-        jax.random.PRNGKey(0)
-    )
+    net, _ = jax.jit(lambda k: fit_mlp(k, system, demo, DT, num_iters=2000))(jax.random.PRNGKey(0))
     rows = []
     for name, model in (("rbf50", rbf), ("mlp3x32", net)):
 

@@ -31,9 +31,9 @@ from hdmpjax.dmp import transformation
 from hdmpjax.dmp.transformation import DMPState
 from hdmpjax.envs.ur3_cplayback import place_reference
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.geometry import path_length
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.rl.pretrain import option_targets
-from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config
 from hdmpjax.training.viapoint import DMPConfig
 

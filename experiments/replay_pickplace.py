@@ -18,7 +18,7 @@ import numpy as np
 
 from hdmpjax.envs.ur3_cplayback import place_reference
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace
-from hdmpjax.tasks.via_point import path_length
+from hdmpjax.geometry import path_length
 from hdmpjax.training.pickplace import PickPlaceConfig, env_config
 
 

@@ -7,6 +7,7 @@ import pytest
 
 from hdmpjax import dmp
 from hdmpjax.dmp import fit, transformation
+from hdmpjax.rl.regression import fit_mlp
 
 DT = 1.0 / 125.0
 
@@ -115,7 +116,7 @@ def test_mlp_fit_reproduces_detour_demo_within_1mm():
     """The paper's network fit (3 x 32 ReLU, Adam lr 1e-4, eps 1e-3); measured 0.02 mm."""
     system = dmp.DMPSystem()
     demo = detour_demo()
-    net, losses = jax.jit(lambda k: dmp.fit_mlp(k, system, demo, DT))(jax.random.PRNGKey(0))
+    net, losses = jax.jit(lambda k: fit_mlp(k, system, demo, DT))(jax.random.PRNGKey(0))
     ys = dmp.rollout_task(system, net.task, net.forcing, demo.shape[0] - 1, DT)
     assert float(losses[-1]) < 1e-2 * float(losses[0])
     assert dmp.rmse(ys, demo) <= 1e-3

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from hdmpjax import cli
+from hdmpjax.geometry import quat_to_vector, vector_to_quat
 from hdmpjax.tasks.pickplace import PickPlaceTask
-from hdmpjax.tasks.ur3_plant import quat_to_vector, vector_to_quat
 from hdmpjax.training.pickplace import CASES, PickPlaceConfig, demonstration
 
 

@@ -110,7 +110,7 @@ def test_option_lengths_split_a_path_at_the_option_boundaries():
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
     from reach_tracking_check import option_lengths
 
-    from hdmpjax.tasks.via_point import path_length
+    from hdmpjax.geometry import path_length
 
     x = np.array([0.0, 1.0, 3.0, 6.0, 10.0])  # steps of 1, 2, 3, 4 along x
     paths = np.stack([x, np.zeros(5), np.zeros(5)], axis=-1)[None]

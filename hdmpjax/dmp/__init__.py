@@ -2,10 +2,8 @@
 
 from hdmpjax.dmp.canonical import alpha_for_final_phase, phase
 from hdmpjax.dmp.fit import (
-    MLPDMP,
     RBFDMP,
     DMPTask,
-    fit_mlp,
     fit_rbf,
     forcing_target,
     phases,
@@ -20,10 +18,8 @@ __all__ = [
     "DMPState",
     "DMPSystem",
     "DMPTask",
-    "MLPDMP",
     "RBFDMP",
     "alpha_for_final_phase",
-    "fit_mlp",
     "fit_rbf",
     "forcing_target",
     "phase",

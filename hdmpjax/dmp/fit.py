@@ -1,4 +1,6 @@
-"""Fitting a DMP to a demonstration: forcing targets (paper eq. 4) and two regressors.
+"""Fitting a DMP to a demonstration: forcing targets (paper eq. 4) and the RBF regressor.
+
+The network regressor (the actor MLP of the phase) is ``hdmpjax.rl.regression.fit_mlp``.
 
     f_target(s) = (tau dv/dt - K (g - x) + D v) / (g - x0),  v = tau dx/dt, x0 = x(0), g = x(T)
 
@@ -18,8 +20,6 @@ from jax import Array
 
 from hdmpjax.dmp import canonical, forcing, transformation
 from hdmpjax.dmp.transformation import DMPSystem
-from hdmpjax.rl.networks import Actor
-from hdmpjax.rl.regression import fit_actor
 
 
 @struct.dataclass
@@ -99,39 +99,6 @@ def fit_rbf(
     gram = phi.T @ phi + ridge * jnp.eye(num_basis)
     weights = jnp.linalg.solve(gram, phi.T @ target).T
     return RBFDMP(task=task, basis=basis, weights=weights)
-
-
-@struct.dataclass
-class MLPDMP:
-    """A DMP whose forcing term is the actor MLP of the phase (paper sec. III-A)."""
-
-    task: DMPTask
-    variables: dict
-
-    def forcing(self, s: Array) -> Array:
-        return Actor(action_dim=self.task.x0.shape[0]).apply(self.variables, s[None])
-
-
-def fit_mlp(
-    key: Array,
-    system: DMPSystem,
-    positions: Array,
-    dt: float,
-    num_iters: int = 20_000,
-    learning_rate: float = 1e-4,
-    eps: float = 1e-3,
-) -> tuple[MLPDMP, Array]:
-    """Fits the 3 x 32 ReLU actor MLP to ``f_target`` with Adam (paper: lr 1e-4, eps 1e-3).
-
-    The network output is an unbounded affine map of the last layer (mean + std of the
-    targets), never clipped to the demonstration's range. Returns the DMP and the loss curve.
-    """
-    task = task_from_positions(positions, dt)
-    target = forcing_target(system, task, positions, dt)
-    s = phases(system, task, target.shape[0], dt)[:, None]
-    actor = Actor(action_dim=target.shape[1])
-    variables, losses = fit_actor(key, actor, s, target, num_iters, learning_rate, eps)
-    return MLPDMP(task=task, variables=variables), losses
 
 
 def rmse(a: Array, b: Array) -> float:

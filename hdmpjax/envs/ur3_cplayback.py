@@ -16,8 +16,7 @@ import mujoco
 import numpy as np
 
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace, make_action
-from hdmpjax.tasks.ur3_plant import vector_to_quat
-from hdmpjax.tasks.via_point import path_length
+from hdmpjax.geometry import path_length, vector_to_quat
 
 
 def playback(

@@ -14,6 +14,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from hdmpjax.envs.ur3_pickplace import EnvState, UR3PickPlace, make_action
+from hdmpjax.geometry import quat_to_vector, vector_to_quat
 from hdmpjax.robot import kinematics
 
 
@@ -38,20 +39,6 @@ def make_plant(quat, gripper: float = 0.0, env: UR3PickPlace | None = None) -> U
     """A plant around a (default) pick-and-place environment."""
     env = UR3PickPlace() if env is None else env
     return UR3Plant(env=env, quat=jnp.asarray(quat, jnp.float32), gripper=jnp.asarray(gripper))
-
-
-def quat_to_vector(quat: Array) -> Array:
-    """The vector part (q1, q2, q3) of a unit quaternion (wxyz) taken with w >= 0: the paper's
-    three orientation variables of the 7-D option (x, y, z, q0, q1, q2, e)."""
-    return jnp.where(quat[..., :1] < 0, -quat, quat)[..., 1:]
-
-
-def vector_to_quat(vector: Array) -> Array:
-    """Inverse of ``quat_to_vector``: w = sqrt(1 - |v|^2), with |v| clipped to 1."""
-    norm2 = jnp.sum(vector**2, axis=-1, keepdims=True)
-    vector = vector / jnp.maximum(jnp.sqrt(norm2), 1.0)
-    w = jnp.sqrt(jnp.maximum(1.0 - jnp.sum(vector**2, axis=-1, keepdims=True), 0.0))
-    return jnp.concatenate([w, vector], axis=-1)
 
 
 def pose_reference(position: Array, orientation: Array, gripper: Array) -> Array:

@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 
 import jax.numpy as jnp
-import numpy as np
 from jax import Array
 
 
@@ -65,8 +64,3 @@ class ViaPointTask:
         }
         out["goal_dist"] = jnp.linalg.norm(positions[-1] - goal)
         return out
-
-
-def path_length(positions: np.ndarray) -> float:
-    """Length of a polyline [m]."""
-    return float(np.sum(np.linalg.norm(np.diff(np.asarray(positions), axis=0), axis=-1)))

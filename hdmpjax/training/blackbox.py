@@ -34,11 +34,11 @@ from flax import struct
 from jax import Array
 
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.geometry import path_length
 from hdmpjax.overrides import ConfigError
 from hdmpjax.rl import rbf_options
 from hdmpjax.rl.blackbox import make_optimizer
 from hdmpjax.tasks.ur3_plant import UR3PosePlant
-from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training import rundir
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config, evaluate_policy

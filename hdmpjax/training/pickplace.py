@@ -21,11 +21,11 @@ import numpy as np
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs.ur3_pickplace import PickPlaceConfig as EnvConfig
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace, object_start
+from hdmpjax.geometry import path_length
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import UR3PosePlant, pose_reference
-from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training import checkpoint, rundir
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import (

@@ -15,11 +15,11 @@ import jax
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
+from hdmpjax.geometry import path_length
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
 from hdmpjax.tasks.ur3_plant import make_plant
-from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training import rundir
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations

@@ -14,8 +14,8 @@ import jax
 import numpy as np
 
 from hdmpjax.demo.generators import viapoint_line
+from hdmpjax.geometry import path_length
 from hdmpjax.overrides import to_dict
-from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training import checkpoint, rundir
 from hdmpjax.training.logging import CSVLog, Progress
 from hdmpjax.training.viapoint import ViaPointConfig, make_run
