@@ -40,7 +40,10 @@ class TrainConfig:
     iterations: int = 150
     """Training iterations (one batch of episodes each)."""
     iterations_per_chunk: int = 50
-    """Iterations per compiled call; the host logs and checkpoints between calls."""
+    """Iterations per compiled call; the host logs and checkpoints between calls. A smaller
+    ``iterations`` shrinks the chunk to it (``chunk_iterations``); an ``iterations`` that is not
+    a multiple of the chunk is rounded up to whole chunks (``total_iterations``,
+    ``budget_note``)."""
     sub_updates: int = 16
     """Sub-controller gradient steps per iteration."""
     meta_updates: int = 16
@@ -74,8 +77,33 @@ class TrainConfig:
             raise ConfigError(f"train.final_noise must be in [0, 1], got {self.final_noise}")
 
     @property
+    def chunk_iterations(self) -> int:
+        """Iterations per compiled call: ``min(iterations_per_chunk, iterations)``."""
+        return min(self.iterations_per_chunk, self.iterations)
+
+    @property
     def num_chunks(self) -> int:
-        return -(-self.iterations // self.iterations_per_chunk)
+        """Compiled calls of a full run: ``iterations / chunk_iterations``, rounded up."""
+        return -(-self.iterations // self.chunk_iterations)
+
+    @property
+    def total_iterations(self) -> int:
+        """Iterations a full run trains: ``num_chunks * chunk_iterations`` (>= ``iterations``)."""
+        return self.num_chunks * self.chunk_iterations
+
+    def budget_note(self) -> str | None:
+        """One line saying that ``iterations`` is rounded up to whole chunks; None if it is not.
+
+        Not raised at construction: overrides are applied one key at a time, so
+        ``train.iterations`` and ``train.iterations_per_chunk`` may disagree on the way.
+        """
+        if self.total_iterations == self.iterations:
+            return None
+        return (
+            f"train.iterations={self.iterations} is not a multiple of "
+            f"train.iterations_per_chunk={self.iterations_per_chunk}: {self.total_iterations} "
+            f"iterations run ({self.num_chunks} chunks of {self.chunk_iterations})"
+        )
 
 
 @struct.dataclass
@@ -224,6 +252,6 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         return new, metrics
 
     def chunk(ts: TrainState) -> tuple[TrainState, dict]:
-        return jax.lax.scan(iteration, ts, length=cfg.iterations_per_chunk)
+        return jax.lax.scan(iteration, ts, length=cfg.chunk_iterations)
 
     return Trainer(init=init, chunk=chunk)
