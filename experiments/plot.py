@@ -5,13 +5,18 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 from pathlib import Path
 
 import matplotlib
 
+HERE = Path(__file__).resolve().parent
+if str(HERE) not in sys.path:  # ``hdmpjax plot`` runs this file with runpy: plot_pickplace is here
+    sys.path.insert(0, str(HERE))
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from plot_pickplace import curve_style  # noqa: E402
 
 from hdmpjax.training import rundir  # noqa: E402
 
@@ -53,7 +58,8 @@ def plot_viapoint(run: Path) -> list[Path]:
                 )
                 for i in its
             ]
-            ax2.plot(its, mean, ls, color=colour, label=f"{name.upper()} {key.split('_')[0]}")
+            label = f"{name.upper()} {key.split('_')[0]}"
+            ax2.plot(its, mean, ls, color=colour, label=label, **curve_style(len(its)))
     ax2.axhline(0.01, color="gray", lw=0.8, ls=":")
     ax2.set_yscale("log")
     ax2.set_xlabel("iteration")
@@ -136,7 +142,7 @@ def plot_curves(run: Path) -> list[Path]:
         its = sorted({int(r["iteration"]) for r in mine})
         for ax, key in zip(axes, ("goal_dist", "path_length"), strict=True):
             at = [[float(r[key]) for r in mine if int(r["iteration"]) == i] for i in its]
-            ax.plot(its, [np.mean(v) for v in at], label=agent)
+            ax.plot(its, [np.mean(v) for v in at], label=agent, **curve_style(len(its)))
     axes[0].axhline(0.01, color="gray", lw=0.8, ls=":")
     axes[0].set_yscale("log")
     axes[0].set_ylabel("greedy final distance to the goal [m]")

@@ -15,6 +15,13 @@ import numpy as np  # noqa: E402
 from hdmpjax.training import rundir  # noqa: E402
 
 RATE_HZ = 125.0
+FEW_POINTS = 10
+"""Curves with fewer points than this are drawn with markers (one iteration is one point)."""
+
+
+def curve_style(num_points: int) -> dict:
+    """``plot`` keyword arguments of a learning curve: a marker per point when there are few."""
+    return {"marker": "o", "markersize": 4} if num_points < FEW_POINTS else {}
 
 
 def _against_time(run: Path, name: str, columns: slice, labels, title: str, data) -> Path:
@@ -46,13 +53,14 @@ def _curves(run: Path) -> Path:
     def mean(key):
         return [np.mean([float(r[key]) for r in rows if int(r["iteration"]) == i]) for i in its]
 
+    style = curve_style(len(its))
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.6))
-    ax1.plot(its, mean("explore_success"), label="exploring batch")
-    ax1.plot(its, mean("success"), label="greedy episode")
+    ax1.plot(its, mean("explore_success"), label="exploring batch", **style)
+    ax1.plot(its, mean("success"), label="greedy episode", **style)
     ax1.set_ylim(-0.05, 1.05)
     ax1.set_ylabel("success rate (mean over seeds)")
-    ax2.plot(its, mean("explore_return"), label="exploring batch")
-    ax2.plot(its, mean("eval_return"), label="greedy episode")
+    ax2.plot(its, mean("explore_return"), label="exploring batch", **style)
+    ax2.plot(its, mean("eval_return"), label="greedy episode", **style)
     ax2.set_ylabel("return (eq. 7)")
     for ax in (ax1, ax2):
         ax.set_xlabel("iteration")
