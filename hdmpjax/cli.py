@@ -4,7 +4,8 @@ Commands: ``train EXP`` (``--demo FILE``, ``--resume RUN``, ``--list``), ``eval 
 ``plot RUN``, ``render RUN``, ``export RUN``, ``fit DEMO`` and ``bench``. ``fit`` reads any
 demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``) or a UR RTDE recording (recognised by
 its ``actual_TCP_pose_0`` column); ``export`` writes a pick-and-place or improve run's learned
-reference in those RTDE columns at 125 Hz. ``bench`` runs ``experiments/benchmark.py`` of a source checkout.
+reference in those RTDE columns at 125 Hz. ``bench`` runs ``experiments/benchmark.py`` (a
+source checkout).
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ def export(args: argparse.Namespace) -> None:
 
     from hdmpjax.demo import from_arrays
     from hdmpjax.demo.rtde import save_rtde_csv
-    from hdmpjax.tasks.ur3_plant import vector_to_quat
+    from hdmpjax.geometry import vector_to_quat
 
     path = args.run / "trajectories.npz"
     if not path.exists():

@@ -8,6 +8,7 @@ import pytest
 
 from hdmpjax import dmp
 from hdmpjax.dmp import fit, transformation
+from hdmpjax.rl.regression import fit_mlp
 
 DT = 1.0 / 125.0
 
@@ -118,7 +119,7 @@ def test_mlp_fit_reproduces_detour_demo_within_1mm():
     """The paper's network fit (3 x 32 ReLU, Adam lr 1e-4, eps 1e-3); measured 0.02 mm."""
     system = dmp.DMPSystem()
     demo = detour_demo()
-    net, losses = jax.jit(lambda k: dmp.fit_mlp(k, system, demo, DT))(jax.random.PRNGKey(0))
+    net, losses = jax.jit(lambda k: fit_mlp(k, system, demo, DT))(jax.random.PRNGKey(0))
     ys = dmp.rollout_task(system, net.task, net.forcing, demo.shape[0] - 1, DT)
     chex.assert_tree_all_finite((net.variables, losses))
     chex.assert_shape(ys, demo.shape)

@@ -30,17 +30,16 @@ CLOSED = 0.5
 def load_any(path: str | Path, gripper_column: str | None = "gripper") -> Demonstration:
     """The demonstration in ``path``: a UR RTDE CSV (recognised by its ``actual_TCP_pose_0``
     column; ``gripper_column`` is its gripper signal, when it has one) or an hdmpjax CSV / NPZ."""
-    from hdmpjax.demo.rtde import POSE_COLUMNS, load_rtde_csv
+    from hdmpjax.demo.rtde import is_rtde_csv, load_rtde_csv
 
     path = Path(path)
     if not path.is_file():
         raise DemoError(f"{path}: no such file")
-    if path.suffix == ".csv":
+    if path.suffix == ".csv" and is_rtde_csv(path):
         with path.open("rb") as f:
-            head = f.readline()
-        if POSE_COLUMNS[0].encode() in head:
-            column = gripper_column if gripper_column and gripper_column.encode() in head else None
-            return load_rtde_csv(path, column, rate_hz=None)
+            head = f.readline().decode("utf-8", "replace").strip().split(",")
+        column = gripper_column if gripper_column in head else None
+        return load_rtde_csv(path, column, rate_hz=None)
     return load_demo(path)
 
 

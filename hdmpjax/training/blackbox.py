@@ -34,11 +34,11 @@ from flax import struct
 from jax import Array
 
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.geometry import path_length
 from hdmpjax.overrides import ConfigError
 from hdmpjax.rl import rbf_options
 from hdmpjax.rl.blackbox import make_optimizer
 from hdmpjax.tasks.ur3_plant import UR3PosePlant
-from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training import rundir
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config, evaluate_policy
@@ -188,7 +188,7 @@ def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray):
         }
         return SearchState(opt=opt_state, key=key, iteration=st.iteration + 1), metrics
 
-    per_chunk = cfg.train.iterations_per_chunk
+    per_chunk = cfg.train.chunk_iterations
     init = jax.jit(jax.vmap(init_one))
     chunk = jax.jit(
         jax.vmap(lambda s: jax.lax.scan(iteration, s, length=per_chunk)), donate_argnums=0

@@ -14,8 +14,8 @@ import jax
 import numpy as np
 
 from hdmpjax.demo.generators import viapoint_line
+from hdmpjax.geometry import path_length
 from hdmpjax.overrides import to_dict
-from hdmpjax.tasks.via_point import path_length
 from hdmpjax.training import checkpoint, rundir
 from hdmpjax.training.logging import CSVLog, Progress
 from hdmpjax.training.viapoint import ViaPointConfig, make_run
@@ -100,6 +100,8 @@ def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, sho
     rundir.check_space(out, checkpoint.nbytes(jax.eval_shape(init, keys)[0]))
     states, pre_losses, pre_positions = jax.block_until_ready(init(keys))
     print(f"[{name}] pre-trained and initialised in {time.time() - started:.0f} s", flush=True)
+    if cfg.train.budget_note():
+        print(f"[{name}] note: {cfg.train.budget_note()}", flush=True)
     done = 0
     if resume:
         for folder in (directory, best_directory(out / "checkpoints", name)):
@@ -110,11 +112,11 @@ def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, sho
         log.drop_after(name, done)  # rows of a chunk logged but not checkpointed are redone
     stop.check(name, done, directory)
     best = Best(out / "checkpoints", name)
-    progress = Progress(cfg.train.iterations, name)
+    progress = Progress(cfg.train.total_iterations, name)
     chunk, compile_s = compiled(chunk, states)
     print(f"[{name}] training chunk compiled in {compile_s:.0f} s", flush=True)
     last_chunk_s = 0.0
-    while done < cfg.train.num_chunks * cfg.train.iterations_per_chunk:
+    while done < cfg.train.total_iterations:
         if over_budget(cfg.train.time_limit_s, time.time() - started, last_chunk_s):
             print(
                 f"[{name}] stopped at iteration {done}: the next chunk (~{last_chunk_s:.0f} s) "
@@ -127,7 +129,7 @@ def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, sho
         metrics = jax.device_get(metrics)
         last_chunk_s = time.time() - chunk_start
         log.write(name, done, metrics)
-        done += cfg.train.iterations_per_chunk
+        done += cfg.train.chunk_iterations
         checkpoint.save(directory, done, states, keep=cfg.train.keep_checkpoints)
         best.offer(done, float(np.mean(metrics["eval_return"][:, -1])), states)
         progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
