@@ -147,7 +147,7 @@ def pickplace_demo(cfg, demo: Demonstration, source: str):
     # grasp: the gripper fully closed (its signal's maximum); release: the last step before it
     # starts to open (the signal's last maximum before open_at)
     held = out.gripper[close_at:open_at]
-    full = np.flatnonzero(held >= held.max() - 1e-3)
+    full = np.flatnonzero(held >= held.max() - 1e-6)
     grasp, release = close_at + int(full[0]), close_at + int(full[-1])
     n = out.num_samples - 1
     if not 0 < grasp < release < n:

@@ -181,10 +181,12 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
     train_s = time.time() - start
     trained = trained_iterations(states, cfg.train.actor_delay)
     report, first = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
-    before, _ = evaluate_policy(
-        cfg, evaluate, metrics_fn, pretrained_states(states), cfg.seed + 10_000
-    )
-    best = evaluate_best(cfg, out, evaluate, metrics_fn, states)
+    before = report  # actors that never moved are the pre-trained policy: the same episodes
+    if trained["actor_iterations"]:
+        before, _ = evaluate_policy(
+            cfg, evaluate, metrics_fn, pretrained_states(states), cfg.seed + 10_000
+        )
+    best = evaluate_best(cfg, out, evaluate, metrics_fn, states, report, trained["iterations"])
     pre = jax.device_get(pre)
     summary = {
         "environment": environment(),
@@ -264,16 +266,23 @@ def pretrained_states(states):
     )
 
 
-def evaluate_best(cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like) -> dict:
+def evaluate_best(
+    cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like, final=None, done: int = -1
+) -> dict:
     """The ``hrl_best`` checkpoint (best greedy return seen in training) on the same evaluation
     episodes as the final parameters: the final ones come one actor update after any greedy
-    check, so a run can hold the task in every logged iteration and still lose it at the end."""
+    check, so a run can hold the task in every logged iteration and still lose it at the end.
+    When the best checkpoint is the final one (its step is ``done``), ``final``'s report is
+    reused: the same parameters on the same episodes."""
     directory = best_directory(out / "checkpoints", "hrl")
     step = checkpoint.latest_step(directory)
     if step is None:
         return {}
-    states = checkpoint.restore(directory, like)
-    report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
+    if step == done and final is not None:
+        report = final
+    else:
+        states = checkpoint.restore(directory, like)
+        report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
     keys = ("success_rate", "success_rate_per_seed", "learned_path_length_m", "grasp_dist_m",
             "release_dist_m", "return", "return_per_seed", "return_m")  # fmt: skip
     return {"iteration": step, **{k: report[k] for k in keys}}
