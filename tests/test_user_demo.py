@@ -110,7 +110,8 @@ def test_real_robot_chain_rtde_fit_train_render_export(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["rmse_m"] < 1e-3
     out = tmp_path / "run"
     sets = ["physics=False", "seeds=1", "pretrain_iters=300", "train.num_envs=2",
-            "train.iterations=2", "train.iterations_per_chunk=1", "train.actor_delay=1"]  # fmt: skip
+            "train.iterations=2", "train.iterations_per_chunk=1",
+            "train.actor_delay=1"]  # fmt: skip
     cli.main(["train", "improve", "--demo", str(recording), "--out", str(out),
               *sum((["--set", s] for s in sets), [])])  # fmt: skip
     assert (out / "fig5_improve.png").exists()
