@@ -32,7 +32,7 @@ from mujoco import rollout as mj_rollout
 
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs import UR3PickPlace
-from hdmpjax.envs.ur3_pickplace import PickPlaceConfig
+from hdmpjax.envs.ur3_pickplace import SceneConfig
 
 
 def bench_physics(env: UR3PickPlace, d0: mjx.Data, batch: int, nstep: int, repeats: int) -> dict:
@@ -157,7 +157,7 @@ def main() -> None:
         print("c_rollout", result["c_rollout"][-1], flush=True)
     for cap in args.max_contact_points:
         if cap != env.config.max_contact_points:
-            env = UR3PickPlace(PickPlaceConfig(max_contact_points=cap))
+            env = UR3PickPlace(SceneConfig(max_contact_points=cap))
         d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
         sizes = {"max_contact_points": cap, "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
                  "nefc": int(d0._impl.efc_J.shape[-2])}  # fmt: skip

@@ -83,3 +83,19 @@ def test_only_the_warp_absent_lines_are_dropped():
     assert _WARP_ABSENT.fullmatch("Failed to import warp: No module named 'warp'")
     assert _WARP_ABSENT.fullmatch("Failed to import mujoco_warp: No module named 'warp'")
     assert not _WARP_ABSENT.fullmatch("Failed to import warp: CUDA driver version is too old")
+
+
+def test_every_package_is_installed_and_the_scene_ships_with_them():
+    """``pyproject.toml`` lists its packages by hand (``mjcf/`` maps to ``hdmpjax.mjcf``): a new
+    subpackage left out of the list would be missing from a plain ``pip install .``."""
+    import tomllib
+
+    project = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = {
+        ".".join(p.parent.relative_to(PACKAGE.parent).parts) for p in PACKAGE.rglob("__init__.py")
+    }
+    assert found | {"hdmpjax.mjcf"} == set(project["packages"])
+    assert project["package-dir"] == {"hdmpjax.mjcf": "mjcf"}
+    from hdmpjax.envs.ur3_pickplace import scene_path
+
+    assert scene_path().read_text().count("<include") == 1 and scene_path("ur3.xml").exists()

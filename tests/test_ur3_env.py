@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hdmpjax.demo import ur3_demos as U
-from hdmpjax.envs import PickPlaceConfig, UR3PickPlace
+from hdmpjax.envs import SceneConfig, UR3PickPlace
 from hdmpjax.envs.ur3_cplayback import playback
 
 
@@ -62,7 +62,7 @@ def test_c_mujoco_playback_places_object_on_shelf(case):
     tracking tight."""
     obj = U.OBJECT_CASE1 if case == 1 else U.OBJECT_CASE2
     yaw = U.CASE1_YAW if case == 1 else U.CASE2_YAW
-    env = UR3PickPlace(PickPlaceConfig(object_pos=tuple(obj)))
+    env = UR3PickPlace(SceneConfig(object_pos=tuple(obj)))
     r = playback(env, _actions(U.pick_and_place(obj, yaw=yaw)))
     assert not r["nonfinite"]
     assert np.linalg.norm(r["object_pos"][-1] - U.PLACE_TARGET) < 0.02
@@ -103,11 +103,11 @@ def test_contact_cap_sizes_the_mjx_contact_and_constraint_arrays():
     from mujoco import mjx
 
     full = mjx.make_data(UR3PickPlace().mjx_model)
-    capped = mjx.make_data(UR3PickPlace(PickPlaceConfig(max_contact_points=16)).mjx_model)
+    capped = mjx.make_data(UR3PickPlace(SceneConfig(max_contact_points=16)).mjx_model)
     assert full._impl.contact.dist.shape[-1] == 158 and capped._impl.contact.dist.shape[-1] == 16
     assert capped._impl.efc_J.shape[0] < full._impl.efc_J.shape[0] // 4
     with pytest.raises(ValueError, match="max_contact_points must be -1"):
-        UR3PickPlace(PickPlaceConfig(max_contact_points=0))
+        UR3PickPlace(SceneConfig(max_contact_points=0))
 
 
 @pytest.mark.mjx
@@ -136,7 +136,7 @@ def test_mjx_env_full_case1_playback(env, mjx_rollout, max_contact_points):
     """Full case-1 demo in MJX: grasped during transport, placed upright within 2 cm; open
     gripper: stays. Also with MJX's contact cap of 16 (docs/PHYSICS.md)."""
     if max_contact_points != -1:
-        capped = UR3PickPlace(PickPlaceConfig(max_contact_points=max_contact_points))
+        capped = UR3PickPlace(SceneConfig(max_contact_points=max_contact_points))
         mjx_rollout = _jit_rollout(capped)
     demo = U.pick_and_place()
     acts = jnp.stack([jnp.asarray(_actions(demo)), jnp.asarray(_actions(demo, gripper=False))])

@@ -74,7 +74,7 @@ def test_bad_demos_are_refused_by_name_before_anything_is_written(tmp_path):
     save_demo(demo, tmp_path / "reach.csv")  # its gripper never closes: no grasp to learn
     _refused(tmp_path, "pickplace", tmp_path / "reach.csv", "must start open and close once")
     _case1(tmp_path / "case1.csv")
-    moved = ["--set", "object_pos=[0.3,-0.1,0.04]"]
+    moved = ["--set", "env.object_pos=[0.3,-0.1,0.04]"]
     _refused(tmp_path, "pickplace", tmp_path / "case1.csv", r"10.0 cm from the object", moved)
     (tmp_path / "nan.csv").write_text("t,x,y,z\n0,0,0,0\n1,nan,0,0\n2,0,0,0\n3,0,0,0\n4,0,0,0\n")
     _refused(tmp_path, "viapoint", tmp_path / "nan.csv", r"nan.csv: .*'x' is not finite")

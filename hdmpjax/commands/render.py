@@ -150,9 +150,9 @@ def main(argv: list[str] | None = None) -> None:
         render.ffmpeg_exe()
     except RuntimeError as err:
         sys.exit(f"error: {err}")
-    from hdmpjax.envs.ur3_pickplace import PickPlaceConfig, UR3PickPlace
+    from hdmpjax.envs.ur3_pickplace import SceneConfig, UR3PickPlace
 
-    env = UR3PickPlace(PickPlaceConfig(object_pos=tuple(float(v) for v in object_pos)))
+    env = UR3PickPlace(SceneConfig(object_pos=tuple(float(v) for v in object_pos)))
     actions = render.reference_actions(reference[1:])[: args.max_steps]  # row 0 is the start
     every = max(1, round(1.0 / (args.fps * env.config.ctrl_dt)))
     start = time.perf_counter()

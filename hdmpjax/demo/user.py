@@ -128,7 +128,7 @@ def reach_demo(cfg, demo: Demonstration, source: str):
 
 def pickplace_demo(cfg, demo: Demonstration, source: str):
     """Pick-and-place: grasp and release found from the gripper signal, the task sized to the
-    demo, the grasp checked against the object's position (``cfg.object_pos``)."""
+    demo, the grasp checked against the object's position (``cfg.env.object_pos``)."""
     from hdmpjax.demo import ur3_demos
     from hdmpjax.tasks.ur3_plant import pose_reference
     from hdmpjax.training.pickplace import object_position
@@ -159,7 +159,7 @@ def pickplace_demo(cfg, demo: Demonstration, source: str):
         raise DemoError(
             f"{source}: the demo grasps at {np.round(out.position[grasp], 3).tolist()} m, "
             f"{100 * miss:.1f} cm from the object's grasp point {np.round(at, 3).tolist()} m; "
-            f"put the object there with --set object_pos=[x,y,z] (its centre: z is half its "
+            f"put the object there with --set env.object_pos=[x,y,z] (its centre: z is half its "
             f"height, {ur3_demos.HALF_HEIGHT})"
         )
     lift, shelf = (grasp + round(f * (release - grasp)) for f in (150 / 675, 475 / 675))

@@ -2,10 +2,10 @@
 
 from hdmpjax.envs.ur3_pickplace import (
     EnvState,
-    PickPlaceConfig,
+    SceneConfig,
     UR3PickPlace,
     default_config,
     make_action,
 )
 
-__all__ = ["EnvState", "PickPlaceConfig", "UR3PickPlace", "default_config", "make_action"]
+__all__ = ["EnvState", "SceneConfig", "UR3PickPlace", "default_config", "make_action"]

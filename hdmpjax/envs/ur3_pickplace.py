@@ -19,6 +19,7 @@ e · 0.0425 m.
 from __future__ import annotations
 
 import dataclasses
+from importlib import resources
 from pathlib import Path
 
 import jax
@@ -31,7 +32,20 @@ from hdmpjax.envs._mjx import mjx
 from hdmpjax.robot import kinematics
 from hdmpjax.typing import Array, Float
 
-MJCF_PATH = Path(__file__).resolve().parents[2] / "mjcf" / "pickplace.xml"
+
+def scene_path(name: str = "pickplace.xml") -> Path:
+    """An MJCF file of the scene: from the installed package ``hdmpjax.mjcf`` (the repository's
+    ``mjcf/``), or from ``mjcf/`` beside the package when run from a source tree uninstalled."""
+    try:
+        path = Path(str(resources.files("hdmpjax.mjcf") / name))
+    except ModuleNotFoundError:
+        path = None
+    if path is None or not path.exists():
+        path = Path(__file__).resolve().parents[2] / "mjcf" / name
+    return path
+
+
+MJCF_PATH = scene_path()
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
 GRIPPER_STROKE = 0.0425
 """Finger travel [m] at e = 1 (ctrlrange of the ``gripper`` actuator)."""
@@ -43,8 +57,9 @@ def _mjx_rank_rules():
 
 
 @dataclasses.dataclass(frozen=True)
-class PickPlaceConfig:
-    """Environment settings (frozen; build variants with dataclasses.replace)."""
+class SceneConfig:
+    """The UR3 pick-and-place scene and its controller (frozen; experiments nest it as ``env``
+    and ``--set env.<key>=...`` changes it)."""
 
     ctrl_dt: float = 0.008
     """Control period [s]: 125 Hz as in the paper."""
@@ -53,8 +68,9 @@ class PickPlaceConfig:
     iterations."""
     ik_damping: float = 1e-2
     velocity_feedforward: bool = True
-    object_pos: tuple[float, float, float] = (0.30, -0.20, 0.04)
-    """Object centre at reset (case 1; case 2 uses (0.30, -0.12, 0.04))."""
+    object_pos: tuple[float, float, float] | None = (0.30, -0.20, 0.04)
+    """Object centre at reset (case 1; case 2 uses (0.30, -0.12, 0.04)). An experiment's config
+    may leave it None for its own default (the pick-and-place case's); the env needs a value."""
     object_noise: float = 0.0
     """Half-width [m] of the uniform xy noise added to object_pos at reset."""
     place_target: tuple[float, float, float] = (0.34, 0.24, 0.19)
@@ -63,7 +79,8 @@ class PickPlaceConfig:
     upright_cos: float = 0.985
     """cos(tilt) above which the object counts as upright (≈ 10°)."""
     impl: str = "jax"
-    xml_path: str = str(MJCF_PATH)
+    xml_path: str = ""
+    """The scene's MJCF file; '': the packaged ``mjcf/pickplace.xml`` (``scene_path``)."""
     max_contact_points: int = -1
     """MJX only: keep the ``max_contact_points`` deepest contacts per condim group each step
     (the MJX ``<custom><numeric name="max_contact_points">``); -1 keeps every contact slot
@@ -71,9 +88,9 @@ class PickPlaceConfig:
     effect."""
 
 
-def default_config() -> PickPlaceConfig:
+def default_config() -> SceneConfig:
     """A fresh default configuration."""
-    return PickPlaceConfig()
+    return SceneConfig()
 
 
 @struct.dataclass
@@ -92,7 +109,7 @@ def make_action(pos: Array, quat: Array, gripper: Array) -> Float[Array, 8]:
     return jnp.concatenate([jnp.asarray(pos), jnp.asarray(quat), jnp.reshape(gripper, (1,))])
 
 
-def object_start(config: PickPlaceConfig, key: Array) -> Float[Array, 3]:
+def object_start(config: SceneConfig, key: Array) -> Float[Array, 3]:
     """The object centre that ``UR3PickPlace.reset(key)`` places: object_pos + uniform xy noise
     (no model needed: the evaluation reads episode starts from it)."""
     noise = jax.random.uniform(key, (2,), minval=-1.0, maxval=1.0) * config.object_noise
@@ -118,9 +135,9 @@ class UR3PickPlace:
     """UR3 + parallel gripper + cylinder + shelf (mjcf/pickplace.xml) driven by end-effector
     references."""
 
-    def __init__(self, config: PickPlaceConfig | None = None):
+    def __init__(self, config: SceneConfig | None = None):
         self.config = config if config is not None else default_config()
-        m = load_model(self.config.xml_path, self.config.max_contact_points)
+        m = load_model(self.config.xml_path or str(MJCF_PATH), self.config.max_contact_points)
         self.mj_model = m
         self.mjx_model = mjx.put_model(m, impl=self.config.impl)
         self.n_substeps = int(round(self.config.ctrl_dt / m.opt.timestep))

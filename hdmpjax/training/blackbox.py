@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -121,7 +122,18 @@ class SearchState:
     iteration: Array
 
 
-def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray):
+class BlackBoxRun(NamedTuple):
+    """What ``make_blackbox`` builds (see there)."""
+
+    opts: Any
+    optimizer: Any
+    init: Callable
+    chunk: Callable
+    evaluate: Callable
+    metrics_fn: Callable
+
+
+def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray) -> BlackBoxRun:
     """``(opts, optimizer, init, chunk, evaluate, metrics_fn)``: ``init(keys)`` and
     ``chunk(states)`` over seeds as ``runner.train_chunks`` wants them, ``evaluate(z, keys)``
     runs the parameters ``z`` (seeds, P) greedily on keys (seeds, n, 2)."""
@@ -194,7 +206,7 @@ def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray):
         jax.vmap(lambda s: jax.lax.scan(iteration, s, length=per_chunk)), donate_argnums=0
     )
     evaluate = jax.jit(jax.vmap(jax.vmap(rollout, in_axes=(None, 0))))
-    return opts, opt, init, chunk, evaluate, metrics_fn
+    return BlackBoxRun(opts, opt, init, chunk, evaluate, metrics_fn)
 
 
 class TimedLog:

@@ -78,10 +78,11 @@ def run_generalize(cfg: GeneralizeConfig, out: Path, resume: bool = False, demo=
     ``Demonstration`` on the task's clock, or the generated one) on its own key."""
     demo_full = reach_demonstration(cfg) if demo is None else demo
     goals = {f"P{k + 1}": target for k, target in enumerate(cfg.targets)}
-    check_reachable(goals, demo_full.orientation[-1], UR3PickPlace().home_q)
+    env = UR3PickPlace(cfg.env)
+    check_reachable(goals, demo_full.orientation[-1], env.home_q)
     prepare_run_dir(cfg, out, resume)
     demo = np.asarray(demo_full.position)
-    plant = make_plant(demo_full.orientation[0]) if cfg.physics else None
+    plant = make_plant(demo_full.orientation[0], env=env) if cfg.physics else None
     names, n = list(goals), cfg.seeds
     lanes = dataclasses.replace(cfg, seeds=len(names) * n)
     lane_goals = np.repeat(np.asarray(cfg.targets, np.float32), n, axis=0)

@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
-from hdmpjax.envs.ur3_pickplace import PickPlaceConfig as EnvConfig
-from hdmpjax.envs.ur3_pickplace import UR3PickPlace, object_start
+from hdmpjax.envs.ur3_pickplace import SceneConfig, UR3PickPlace, object_start
 from hdmpjax.geometry import path_length
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
@@ -50,19 +51,13 @@ class PickPlaceConfig(ViaPointConfig):
 
     case: int = 1
     """1: the horizontal/vertical demo; 2: the same with the object moved (paper V-C)."""
-    object_pos: tuple[float, float, float] | None = None
-    """The object's centre [m] at the start (before its noise); None: the case's. The default
-    demo is generated for it; a user's demo (``--demo``) must grasp there."""
-    object_noise: float = 0.005
-    """Half-width [m] of the uniform xy noise of the object's start, in training and evaluation."""
-    physics: bool = True
-    """Track the DMP with the UR3 in MJX. False: the DMP's output is the pose, the object counts
-    as held (G = 0) and success is not measured (NaN); a fast CPU study of eq. 7's path and
-    goal terms only, not a result."""
-    max_contact_points: int = 16
-    """MJX contact cap of the env (hdmpjax.envs.PickPlaceConfig.max_contact_points; -1: none):
-    16 keeps the open-loop placement and the friction grasp (docs/PHYSICS.md) at 1.7x the
-    uncapped step rate on the GPU; the earlier H100 runs used it."""
+    env: SceneConfig = SceneConfig(object_pos=None, object_noise=0.005, max_contact_points=16)
+    """The UR3 scene (``hdmpjax.envs.SceneConfig``): the object's start ``env.object_pos``
+    (before its noise; the case's when None), whose uniform xy noise ``env.object_noise``
+    (half-width 5 mm, in training and evaluation) and the MJX contact cap 16, which keeps the
+    open-loop placement and the friction grasp (docs/PHYSICS.md) at 1.7x the uncapped step rate
+    on the GPU. A user's demo (``--demo``) must grasp at ``env.object_pos``; the generated one
+    is made for it."""
     eval_episodes: int = 32
     """Greedy evaluation episodes per seed after training (new PRNG keys)."""
     pretrain_iters: int = 100_000
@@ -117,14 +112,15 @@ class PickPlaceConfig(ViaPointConfig):
 
 
 def object_position(cfg: PickPlaceConfig) -> tuple[float, float, float]:
-    """Where the object starts (before its noise): ``cfg.object_pos`` or the case's."""
+    """Where the object starts (before its noise): ``cfg.env.object_pos`` or the case's."""
     if cfg.case not in CASES:
         raise ValueError(f"unknown case {cfg.case}; choose from {sorted(CASES)}")
-    if cfg.object_pos is None:
+    pos = cfg.env.object_pos
+    if pos is None:
         return CASES[cfg.case][0]
-    if len(cfg.object_pos) != 3 or not np.all(np.isfinite(cfg.object_pos)):
-        raise ValueError(f"object_pos must be 3 finite numbers [m], got {cfg.object_pos}")
-    return tuple(float(v) for v in cfg.object_pos)
+    if len(pos) != 3 or not np.all(np.isfinite(pos)):
+        raise ValueError(f"env.object_pos must be 3 finite numbers [m], got {pos}")
+    return tuple(float(v) for v in pos)
 
 
 def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
@@ -135,16 +131,23 @@ def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
     return np.asarray(pose_reference(demo.position, demo.orientation, demo.gripper), np.float64)
 
 
-def env_config(cfg: PickPlaceConfig) -> EnvConfig:
-    """The case's UR3 scene settings: its object start and noise, and the contact cap."""
-    return EnvConfig(
-        object_pos=object_position(cfg),
-        object_noise=cfg.object_noise,
-        max_contact_points=cfg.max_contact_points,
-    )
+def env_config(cfg: PickPlaceConfig) -> SceneConfig:
+    """``cfg.env`` with the object where the case (or ``env.object_pos``) puts it."""
+    return dataclasses.replace(cfg.env, object_pos=object_position(cfg))
 
 
-def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray):
+class PickPlaceRun(NamedTuple):
+    """``make_run``'s ``Run`` and the episode metrics of eq. 7's task (``metrics_fn(episode)``:
+    success, path, grasp / release distances, eq. 7 in metres)."""
+
+    agent: Any
+    init: Callable
+    chunk: Callable
+    evaluate: Callable
+    metrics_fn: Callable
+
+
+def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray) -> PickPlaceRun:
     """The agent and its compiled ``init``, ``chunk`` and ``evaluate`` (``make_run``)."""
     per_iteration = cfg.train.num_envs * cfg.task.num_steps
     if per_iteration > cfg.train.sub_buffer:
@@ -165,7 +168,7 @@ def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray):
         return {**outcome, "return_m": cfg.task.eq7_in_metres(episode.reward_terms)}
 
     run = make_run(cfg, demo, True, plant, reward_fn, metrics_fn)
-    return (*run, metrics_fn)
+    return PickPlaceRun(*run, metrics_fn)
 
 
 def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=None) -> dict:

@@ -15,6 +15,7 @@ import jax
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
+from hdmpjax.envs.ur3_pickplace import SceneConfig, UR3PickPlace
 from hdmpjax.geometry import path_length
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchyConfig
@@ -37,6 +38,9 @@ class ReachConfig(ViaPointConfig):
     """Demonstration generator: 'detour' (V-A) or 'initial' (V-B)."""
     physics: bool = True
     """Track the DMP with the UR3 in MJX (False: the DMP output is the position)."""
+    env: SceneConfig = SceneConfig()
+    """The UR3 scene the arm reaches in (``hdmpjax.envs.SceneConfig``; the cylinder stands at
+    its case-1 spot, out of the way)."""
     task: ReachTask = ReachTask()
     dmp: DMPConfig = DMPConfig(formulation="paper")
     """Eq. 1 as the paper writes it, ``(g - x0) f``: when the meta-controller moves a corner of
@@ -82,7 +86,7 @@ def run_reach(cfg: ReachConfig, out: Path, resume: bool = False, demo=None) -> d
         raise ValueError(
             f"task.num_steps={cfg.task.num_steps} but the demo has {demo.shape[0] - 1}"
         )
-    plant = make_plant(demo_full.orientation[0]) if cfg.physics else None
+    plant = make_plant(demo_full.orientation[0], env=UR3PickPlace(cfg.env)) if cfg.physics else None
     start = time.time()
     _, init, chunk, evaluate = make_run(cfg, demo, True, plant)
     shown = ("goal_dist", "path_length", "eval_return")

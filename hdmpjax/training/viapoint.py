@@ -8,6 +8,8 @@ runs the host loop (logging, checkpoints, figures).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -105,6 +107,18 @@ def build(cfg: ViaPointConfig, demo: np.ndarray, hierarchical: bool, plant=None)
     return agent, targets
 
 
+class Run(NamedTuple):
+    """What ``make_run`` builds: the agent and its compiled functions, all over seeds."""
+
+    agent: Any
+    init: Callable
+    """``init(keys) -> (states, pretrain_losses, pretrained_positions)``."""
+    chunk: Callable
+    """``chunk(states) -> (states, metrics)``: ``train.chunk_iterations`` iterations."""
+    evaluate: Callable
+    """``evaluate(states, keys=None) -> episodes`` of the greedy policy."""
+
+
 def make_run(
     cfg: ViaPointConfig,
     demo: np.ndarray,
@@ -177,7 +191,7 @@ def make_run(
     def evaluate(states, keys=None):
         return once(states) if keys is None else many(states, keys)
 
-    return agent, init, chunk, evaluate
+    return Run(agent, init, chunk, evaluate)
 
 
 def trainer_reward(cfg: ViaPointConfig, goal: Array):
