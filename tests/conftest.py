@@ -16,13 +16,10 @@ jax.config.update("jax_numpy_rank_promotion", "raise")
 jax.config.update("jax_compilation_cache_dir", tempfile.mkdtemp(prefix="hdmpjax-xla-cache-"))
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
 
-LONGEST_FIRST = ("test_pickplace.py", "test_pickplace_case2.py")
-"""The two tiny MJX pick-and-place runs (5-7 min each on 2 CPU cores). Collected first, with
-``--no-loadscope-reorder`` (Makefile), xdist's ``loadfile`` hands one to each worker at the start
-and the short files fill in beside them. Reordered by test count they ran last, side by side:
-a clean-clone ``.ci/run`` took 18 min 55 s that way and 13 min 18 s / 14 min 40 s this way
-(2 cores); 13 min 14 s and 14 min 35 s with session 8's 146 tests (pickplace 504-551 s and
-case 2 423-474 s of it, one per worker; ``make test`` prints the 15 slowest)."""
+LONGEST_FIRST = ("test_resume.py", "test_ur3_env.py", "test_user_demo.py", "test_training.py")
+"""The longest files of ``make test`` (1.5-5 min each on 2 cores), collected first: with
+``--no-loadscope-reorder`` (Makefile) xdist's ``loadfile`` hands them out at the start and the
+short files fill in beside them. The MJX pick-and-place runs are ``slow`` (``make test-all``)."""
 
 
 def pytest_collection_modifyitems(items):

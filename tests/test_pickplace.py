@@ -82,9 +82,13 @@ def test_eq7_in_metres_is_the_same_episode_with_lengths_in_metres():
     assert cm.eq7_in_metres(total_cm) == pytest.approx(sum(total_m.values()), rel=1e-4)
 
 
+@pytest.mark.slow
 def test_tiny_pickplace_run_in_mjx(tmp_path):
     """The whole pipeline on CPU: 7-D pre-training, one training iteration on the UR3 in MJX
-    (1350 control steps of physics), the greedy evaluation, the summary and Figs. 8-11."""
+    (1350 control steps of physics), the greedy evaluation, the summary and Figs. 8-11. Slow
+    (13 min on 2 cores, XLA compiling the MJX plant into the chunk and the evaluation): ``make
+    test-all``; ``make test`` covers MJX physics in tests/test_ur3_env.py and this pipeline
+    without physics in tests/test_pickplace_case2.py."""
     out = tmp_path / "pp"
     cli.main(["train", "pickplace", "--out", str(out), *sum((["--set", s] for s in CPU), [])])
     summary = json.loads((out / "summary.json").read_text())

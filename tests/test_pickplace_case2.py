@@ -1,6 +1,8 @@
 """Pick-and-place case 2 (paper V-C, the object moved): the tiny MJX run of its own experiment.
 
-Its own file so that pytest-xdist (``--dist loadfile``) runs it beside the case-1 run.
+Without physics, so that ``make test`` runs the pick-and-place pipeline (pre-training, a
+training chunk, evaluation, figures, ``hdmpjax eval``) in about a minute; the MJX version is
+case 1's slow test.
 """
 
 import json
@@ -35,3 +37,6 @@ def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
     reached = traj["learned"][0, grasp, :2]
     assert np.linalg.norm(reached - moved) < np.linalg.norm(reached - first)
     assert {"fig8_trajectory.png", "fig9_position.png"} <= {p.name for p in out.glob("*.png")}
+    cli.main(["eval", str(out), "--episodes", "1"])  # restores the checkpoint, trains nothing
+    report = json.loads((out / "eval.json").read_text())
+    assert report["eval_episodes"] == 1 and report["grasp_dist_m"] < 0.04

@@ -9,12 +9,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from test_pickplace import CPU
 
 from hdmpjax.overrides import apply_overrides
 from hdmpjax.training.pickplace import PickPlaceConfig, run_pickplace
 
 
+@pytest.mark.slow
 def test_kinematic_pickplace_measures_the_path_but_not_success(tmp_path):
     """``physics=False``: the DMP's output is the pose (no MJX), so the run is fast, the object
     counts as held (the hold term is 0) and success is reported as not measured (NaN)."""
