@@ -1,4 +1,4 @@
-"""The whole training step on the UR3 in MJX, fused vs a Python loop (issue 4's benchmark).
+"""The whole training step on the UR3 in MJX, fused vs a Python loop.
 
 Task: ``improve`` (paper V-A: 400 control steps of 8 ms, 4 physics sub-steps each, DMP options,
 both controllers). *Fused*: one compiled call runs a training iteration: ``num_envs`` episodes

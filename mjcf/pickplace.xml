@@ -1,8 +1,8 @@
 <!--
-  Pick-and-place scene (paper V-C; layout from shared/UR3.md §7). World = ROS base_link, robot base on the floor.
+  Pick-and-place scene (paper V-C; our layout, reach checked by IK). World = ROS base_link, robot base on the floor.
   Object: cylinder r 0.02 h 0.08, 0.1 kg, free joint, front-right at (0.30, -0.20, 0.04). The primitive cylinder is
   visual only; it collides as a 16-sided convex prism (32 inline vertices), because MJX-JAX 3.17 has no
-  cylinder-box collision (UR3.md §6). Shelf cubby front-left, opening facing -x (the robot), board top z 0.15.
+  cylinder-box collision (J1). Shelf cubby front-left, opening facing -x (the robot), board top z 0.15.
   Solver block: see docs/PHYSICS.md for the measured choice.
 -->
 <mujoco model="ur3_pickplace">

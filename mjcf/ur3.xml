@@ -1,11 +1,11 @@
 <!--
-  UR3 (CB3) arm + 1-DOF parallel gripper, written from the numbers in shared/UR3.md (no copied MJCF/URDF).
+  UR3 (CB3) arm + 1-DOF parallel gripper, written from the published numbers in docs/SOURCES.md (no copied MJCF/URDF).
   World frame = ROS base_link (x front, y left, z up). The kinematic chain follows the standard DH table
-  (UR3.md §1): body i carries joint i about its local +z; child offsets are (a_i, 0, d_i) followed by Rx(alpha_i).
+  (standard DH, S8/S9): body i carries joint i about its local +z; child offsets are (a_i, 0, d_i) followed by Rx(alpha_i).
     d1 0.1519, a2 -0.24365, a3 -0.21325, d4 0.11235, d5 0.08535, d6 0.0819; alpha = pi/2, 0, 0, pi/2, -pi/2, 0.
   The root body "base" is Rz(pi) from base_link: it is UR's controller `base` frame = DH frame 0.
-  Masses, CoMs (DH-body column) and principal inertias from UR3.md §3 (sources S1/S5/S9).
-  Collision bitmasks (UR3.md §6): static ct=1 ca=14; arm ct=2 ca=0 (no self-collision, hits the world);
+  Masses, CoMs (DH-body column) and principal inertias from sources S1/S5/S9 (docs/SOURCES.md).
+  Collision bitmasks (MJX collision practice, J1): static ct=1 ca=14; arm ct=2 ca=0 (no self-collision, hits the world);
   palm/fingers ct=4 ca=8 (object + world); object ct=8 ca=5.
 -->
 <mujoco model="ur3_gripper">
@@ -87,7 +87,7 @@
            solref="0.005 1"/>
   </equality>
 
-  <!-- UR3.md §8: kp / kv that track well with gravcomp + velocity feed-forward; forcerange = UR3 torque
+  <!-- kp / kv from our tracking probe (docs/PHYSICS.md) that track well with gravcomp + velocity feed-forward; forcerange = UR3 torque
        limits (§2: 56 56 28 12 12 12 Nm); ctrlrange = joint range. -->
   <actuator>
     <position class="ur3" name="shoulder_pan" joint="shoulder_pan" kp="2000" kv="200"

@@ -1,4 +1,4 @@
-"""Property tests of the demonstration readers (issue 20): random bytes and random CSV text give
+"""Property tests of the demonstration readers: random bytes and random CSV text give
 a ``DemoError`` naming the file every time, never another exception."""
 
 import tempfile

@@ -20,9 +20,9 @@ from hdmpjax.training.pickplace import PickPlaceConfig, run_pickplace
 def test_kinematic_pickplace_measures_the_path_but_not_success(tmp_path):
     """``physics=False``: the DMP's output is the pose (no MJX), so the run is fast, the object
     counts as held (the hold term is 0) and success is reported as not measured (NaN)."""
-    # task.length_unit=1: the critic check's numbers below are eq. 7 in metres (session 10);
+    # task.length_unit=1: the critic check's numbers below are eq. 7 in metres;
     # unscaled DMPs: a 20k-step fit under the default `rotated` ends the cylinder 2.8 cm from the
-    # target in this replay (not placed; 100k steps on the GPU, 30k placed it in session 8)
+    # target in this replay (not placed; 100k steps on the GPU, 30k placed it)
     overrides = [*CPU, "physics=False", "pretrain_iters=20000", "task.length_unit=1.0"]
     overrides += ["dmp.formulation=unscaled"]
     cfg = apply_overrides(PickPlaceConfig(), overrides)

@@ -1,6 +1,6 @@
 """``studies/pickplace_landscape.py``: the case-1 DMP replayed with moved via-point goals.
 
-Checks the three facts the note on the case-1 path rests on (docs/BENCHMARKS.md, session 8):
+Checks the three facts the note on the case-1 path rests on (docs/BENCHMARKS.md, "The case-1 path"):
 the options with the demo's own forcing terms and goals give back the demo; under ``unscaled``
 moving the lifted and before-shelf goals towards the shortcut makes the path longer, under the
 paper's eq. 1 shorter; and such a shorter path still places the cylinder in C MuJoCo.

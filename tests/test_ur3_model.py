@@ -1,5 +1,5 @@
-"""UR3 MJCF vs DH kinematics (shared/UR3.md §1, §4), IK, and MJX vs C MuJoCo on
-mjcf/pickplace.xml."""
+"""UR3 MJCF vs DH kinematics (DH table: docs/SOURCES.md; FK anchors computed from it), IK,
+and MJX vs C MuJoCo on mjcf/pickplace.xml."""
 
 from pathlib import Path
 
@@ -14,7 +14,8 @@ from hdmpjax.robot import kinematics as K
 
 XML = Path(__file__).resolve().parents[1] / "mjcf" / "pickplace.xml"
 
-# UR3.md §4: flange (tool0) position in ROS base_link for five configurations.
+# FK anchors computed from the DH table: flange (tool0) position in ROS base_link, five
+# configurations.
 ANCHORS = [
     ((0, 0, 0, 0, 0, 0), (0.45690, 0.19425, 0.06655)),
     ((0, -np.pi / 2, 0, -np.pi / 2, 0, 0), (0.0, 0.19425, 0.69415)),

@@ -7,7 +7,7 @@ One environment; ``jax.vmap`` over episodes. The action is the end-effector refe
 Each control step solves damped-least-squares IK warm-started from the previous joint reference
 (hdmpjax.robot.kinematics.ik), then ``lax.scan``s the physics sub-steps with the joint reference
 interpolated linearly from q_ref to q_new and a velocity feed-forward through the position servo
-(shared/UR3.md §8):
+(gains from a tracking probe, docs/PHYSICS.md):
 
 .. math::  u_s = q_{ref} + \\tfrac{s+1}{n}(q_{new} - q_{ref}) + \\tfrac{k_v}{k_p}\\,\\dot q_{ff},
            \\qquad \\dot q_{ff} = (q_{new} - q_{ref}) / \\Delta t_{ctrl}

@@ -1,7 +1,7 @@
 """UR3 forward / inverse kinematics and quaternion helpers in JAX (one configuration; vmap outward).
 
-Forward kinematics uses the standard (distal) DH convention of shared/UR3.md §1 (sources S1, S8,
-S9):
+Forward kinematics uses the standard (distal) DH convention and the UR3 DH table (sources S1,
+S8, S9 in docs/SOURCES.md):
 
 .. math::  A_i = R_z(\\theta_i)\\,T_z(d_i)\\,T_x(a_i)\\,R_x(\\alpha_i), \\qquad
            T_{tcp} = R_z(\\pi)\\, A_1 \\cdots A_6 \\, T_z(d_{tcp})
@@ -27,7 +27,7 @@ import jax.numpy as jnp
 
 from hdmpjax.typing import Array, Bool, Float
 
-# UR3 (CB3) DH table, UR3.md §1 (S1, S9).
+# UR3 (CB3) DH table (S1, S9 in docs/SOURCES.md).
 D = (0.1519, 0.0, 0.0, 0.11235, 0.08535, 0.0819)
 A = (0.0, -0.24365, -0.21325, 0.0, 0.0, 0.0)
 ALPHA = (jnp.pi / 2, 0.0, 0.0, jnp.pi / 2, -jnp.pi / 2, 0.0)
@@ -36,7 +36,7 @@ TCP_OFFSET = 0.085
 TWO_PI = 2.0 * jnp.pi
 Q_LOWER = jnp.array([-TWO_PI, -TWO_PI, -jnp.pi, -TWO_PI, -TWO_PI, -TWO_PI])
 Q_UPPER = -Q_LOWER
-"""Joint limits of mjcf/ur3.xml (UR3.md §2: ±360°, elbow ±180°)."""
+"""Joint limits of mjcf/ur3.xml (S3, S7 in docs/SOURCES.md: ±360°, elbow ±180°)."""
 
 
 # ---------------------------------------------------------------- quaternions (w, x, y, z)

@@ -3,7 +3,8 @@
 A goal counts as reachable when damped-least-squares IK (``kinematics.ik``), started from a
 given joint configuration and run to convergence, puts the TCP within ``tol`` of it with the
 requested tool orientation. Geometric bound for the message: the flange stays within about
-0.587 m of the shoulder axis (shared/UR3.md, computed reach), plus the 0.085 m TCP offset.
+0.587 m of the shoulder axis (computed from the DH table, docs/SOURCES.md), plus the 0.085 m
+TCP offset.
 """
 
 from __future__ import annotations
