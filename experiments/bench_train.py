@@ -22,8 +22,8 @@ import numpy as np
 from hdmpjax.demo import ur3_demos
 from hdmpjax.rl import replay
 from hdmpjax.tasks.ur3_plant import make_plant
+from hdmpjax.training.builder import make_run, trainer_reward
 from hdmpjax.training.reach import ReachConfig
-from hdmpjax.training.viapoint import make_run, trainer_reward
 
 
 def _setup(num_envs: int):

@@ -8,8 +8,9 @@ import numpy as np
 
 from hdmpjax.demo.generators import viapoint_line
 from hdmpjax.rl.networks import init_actor
+from hdmpjax.training.builder import build
 from hdmpjax.training.train import make_trainer
-from hdmpjax.training.viapoint import ViaPointConfig, build
+from hdmpjax.training.viapoint import ViaPointConfig
 
 
 def _agent(split: bool):

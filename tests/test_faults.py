@@ -8,7 +8,8 @@ import numpy as np
 
 from hdmpjax.demo.generators import viapoint_line
 from hdmpjax.overrides import apply_overrides
-from hdmpjax.training.viapoint import ViaPointConfig, make_run
+from hdmpjax.training.builder import make_run
+from hdmpjax.training.viapoint import ViaPointConfig
 
 TINY = [
     "seeds=1",

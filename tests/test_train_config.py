@@ -5,8 +5,9 @@ import pytest
 
 from hdmpjax.demo.generators import viapoint_line
 from hdmpjax.overrides import ConfigError, apply_overrides
+from hdmpjax.training.builder import make_run
 from hdmpjax.training.train import TrainConfig
-from hdmpjax.training.viapoint import ViaPointConfig, make_run
+from hdmpjax.training.viapoint import ViaPointConfig
 
 
 @pytest.mark.parametrize(

@@ -34,8 +34,8 @@ from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 from hdmpjax.geometry import path_length
 from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.rl.pretrain import option_targets
+from hdmpjax.training.builder import DMPConfig
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config
-from hdmpjax.training.viapoint import DMPConfig
 
 LIFTED, FRONT, RELEASE = 1, 2, 3  # option indices of the goals that move
 

@@ -25,8 +25,8 @@ import numpy as np
 from hdmpjax.demo import ur3_demos
 from hdmpjax.overrides import apply_overrides
 from hdmpjax.tasks.ur3_plant import make_plant
+from hdmpjax.training.builder import make_run, trainer_reward
 from hdmpjax.training.reach import ReachConfig
-from hdmpjax.training.viapoint import make_run, trainer_reward
 
 
 def option_lengths(paths: np.ndarray, ends: tuple[int, ...]) -> np.ndarray:

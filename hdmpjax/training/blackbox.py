@@ -41,11 +41,11 @@ from hdmpjax.rl import rbf_options
 from hdmpjax.rl.blackbox import make_optimizer
 from hdmpjax.tasks.ur3_plant import UR3PosePlant
 from hdmpjax.training import rundir
+from hdmpjax.training.builder import DMPConfig
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config, evaluate_policy
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
 from hdmpjax.training.train import TrainConfig
-from hdmpjax.training.viapoint import DMPConfig
 
 METHODS = ("pibb", "cmaes")
 

@@ -23,10 +23,10 @@ from hdmpjax.robot.reach import check_reachable
 from hdmpjax.tasks.reach import ReachTask
 from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.training import rundir
+from hdmpjax.training.builder import DMPConfig, make_run
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.reach import ReachConfig, reach_demonstration
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
-from hdmpjax.training.viapoint import DMPConfig, make_run
 
 TARGETS = tuple(tuple(float(v) for v in p) for p in ur3_demos.GENERALIZATION_TARGETS)
 

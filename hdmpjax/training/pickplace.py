@@ -28,6 +28,7 @@ from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import UR3PosePlant, pose_reference
 from hdmpjax.training import checkpoint, rundir
+from hdmpjax.training.builder import DMPConfig, HRLConfig, make_run
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import (
     best_directory,
@@ -37,7 +38,6 @@ from hdmpjax.training.runner import (
     trained_iterations,
 )
 from hdmpjax.training.train import TrainConfig
-from hdmpjax.training.viapoint import DMPConfig, ViaPointConfig, make_run
 
 CASES = {
     1: (tuple(ur3_demos.OBJECT_CASE1), float(ur3_demos.CASE1_YAW)),
@@ -46,7 +46,7 @@ CASES = {
 
 
 @dataclasses.dataclass(frozen=True)
-class PickPlaceConfig(ViaPointConfig):
+class PickPlaceConfig(HRLConfig):
     """``pickplace`` (case 1) and ``pickplace_case2``; the training budget is a GPU one."""
 
     case: int = 1

@@ -22,16 +22,16 @@ from hdmpjax.rl.hierarchical import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
 from hdmpjax.tasks.ur3_plant import make_plant, pose_reference
 from hdmpjax.training import rundir
+from hdmpjax.training.builder import DMPConfig, HRLConfig, make_run
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
 from hdmpjax.training.train import TrainConfig
-from hdmpjax.training.viapoint import DMPConfig, ViaPointConfig, make_run
 
 DEMOS = {"detour": ur3_demos.detour_reach, "initial": ur3_demos.initial_reach}
 
 
 @dataclasses.dataclass(frozen=True)
-class ReachConfig(ViaPointConfig):
+class ReachConfig(HRLConfig):
     """The ``improve`` experiment; the training budget is a GPU one (CPU: override it down)."""
 
     demo: str = "detour"

@@ -17,8 +17,9 @@ from hdmpjax.demo.generators import viapoint_line
 from hdmpjax.geometry import path_length
 from hdmpjax.overrides import to_dict
 from hdmpjax.training import checkpoint, rundir
+from hdmpjax.training.builder import make_run
 from hdmpjax.training.logging import CSVLog, Progress
-from hdmpjax.training.viapoint import ViaPointConfig, make_run
+from hdmpjax.training.viapoint import ViaPointConfig
 
 SUCCESS_RADIUS = 0.01  # [m] a via-point counts as passed within 1 cm
 

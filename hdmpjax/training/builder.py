@@ -1,0 +1,201 @@
+"""The generic builder of every HRL experiment: the config they share (``HRLConfig``), the
+hierarchical or flat agent from it (``build``) and its compiled ``init`` / ``chunk`` /
+``evaluate`` vmapped over seeds (``make_run``).
+
+Pure parts only: building the agent, pre-training its actors on the demonstration, and the
+compiled training chunk. ``training.runner`` runs the host loop (logging, checkpoints, figures).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import Array
+
+from hdmpjax.dmp.transformation import DMPSystem
+from hdmpjax.rl.ddpg import DDPG, DDPGConfig
+from hdmpjax.rl.hierarchical import HierarchicalAgent, HierarchyConfig
+from hdmpjax.rl.networks import Actor, Critic
+from hdmpjax.rl.pretrain import option_targets
+from hdmpjax.rl.regression import fit_actor
+from hdmpjax.tasks.via_point import ViaPointTask
+from hdmpjax.training.train import TrainConfig, make_trainer
+
+
+@dataclasses.dataclass(frozen=True)
+class DMPConfig:
+    """Constants of the transformation system (eq. 1) and its fit."""
+
+    K: float = 100.0
+    """Spring constant."""
+    D: float = 20.0
+    """Damping (2 sqrt(K): critically damped)."""
+    formulation: str = "unscaled"
+    """'paper' ((g - x0) f), 'unscaled', 'pastor' or 'rotated' (f turned and stretched with the
+    option's displacement, ``transformation``). The options use 'unscaled': when the
+    meta-controller moves a goal, the paper's (g - x0) scale multiplies the shape by the ratio of
+    amplitudes (5x for the first via-point here: a 0.69 m path with a 7 cm dip below the start,
+    against 0.38 m unscaled, measured with goals set to the via-points; docs/BENCHMARKS.md)."""
+    min_amplitude: float = 0.01
+    """Dimensions whose |g - x0| is below this [m] take a unit forcing scale."""
+
+    def system(self) -> DMPSystem:
+        return DMPSystem(K=self.K, D=self.D, formulation=self.formulation)
+
+
+@dataclasses.dataclass(frozen=True)
+class HRLConfig:
+    """What every HRL experiment configures (experiments subclass it with their own task and
+    defaults); the defaults here are the via-point experiment's (paper sec. IV)."""
+
+    seeds: int = 5
+    """Independent training runs per agent (vmapped)."""
+    seed: int = 0
+    """Base PRNG seed."""
+    demo_seed: int = 0
+    """Seed of the synthetic demonstration."""
+    pretrain_iters: int = 20_000
+    """Adam steps of actor pre-training (lr 1e-4, eps 1e-3: paper sec. III-A)."""
+    goal_jitter: float = 0.03
+    """Std [m] of the goal inputs' jitter in sub-actor pre-training (see ``option_targets``)."""
+    goal_margin: float = 0.1
+    """Goals are kept inside the demonstration's bounding box grown by this margin [m]."""
+    goal_copies: int = 8
+    """Jittered copies of each option's samples in sub-actor pre-training."""
+    task: ViaPointTask = ViaPointTask()
+    dmp: DMPConfig = DMPConfig()
+    hierarchy: HierarchyConfig = HierarchyConfig(sub_noise=0.1)
+    sub: DDPGConfig = DDPGConfig(prior_weight=1.0)
+    meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64)
+    train: TrainConfig = TrainConfig(num_envs=64, meta_updates=32, actor_delay=30)
+
+
+def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
+    """The agent and its pre-training targets for a (T + 1, D) demonstration.
+
+    ``cfg.task`` provides ``segment_ends``, ``num_steps``, ``dt``, ``reward(goal, t, x, xd)`` and
+    ``distances(positions, goal)``; ``plant`` optionally tracks the DMP (``HierarchicalAgent``).
+    """
+    system = cfg.dmp.system()
+    ends = cfg.task.segment_ends if hierarchical else (cfg.task.num_steps,)
+    hcfg = dataclasses.replace(cfg.hierarchy, segment_ends=ends, hierarchical=hierarchical)
+    targets = option_targets(
+        system, demo, cfg.task.dt, ends, cfg.dmp.min_amplitude, cfg.goal_jitter, cfg.goal_copies
+    )
+    dim = demo.shape[1]
+    agent = HierarchicalAgent(
+        sub=DDPG(Actor(action_dim=dim), Critic(), cfg.sub),
+        meta=DDPG(
+            Actor(action_dim=dim),
+            Critic(),
+            cfg.meta,
+            low=jnp.asarray(demo.min(axis=0) - cfg.goal_margin, jnp.float32),
+            high=jnp.asarray(demo.max(axis=0) + cfg.goal_margin, jnp.float32),
+        ),
+        system=system,
+        config=hcfg,
+        dt=cfg.task.dt,
+        scaled=targets.scaled,
+        fixed_goal=jnp.asarray(demo[-1], jnp.float32),
+        option_goals=targets.meta_targets,
+        spans=targets.spans,
+        plant=plant,
+    )
+    return agent, targets
+
+
+class Run(NamedTuple):
+    """What ``make_run`` builds: the agent and its compiled functions, all over seeds."""
+
+    agent: Any
+    init: Callable
+    """``init(keys) -> (states, pretrain_losses, pretrained_positions)``."""
+    chunk: Callable
+    """``chunk(states) -> (states, metrics)``: ``train.chunk_iterations`` iterations."""
+    evaluate: Callable
+    """``evaluate(states, keys=None) -> episodes`` of the greedy policy."""
+
+
+def make_run(
+    cfg: HRLConfig,
+    demo: np.ndarray,
+    hierarchical: bool,
+    plant=None,
+    reward_fn=None,
+    metrics_fn=None,
+    goals=None,
+):
+    """``init(keys) -> states``, ``chunk(states) -> (states, metrics)`` and
+    ``evaluate(states, keys)``, all over seeds.
+
+    ``reward_fn`` / ``metrics_fn`` default to ``cfg.task``'s reward and distances towards
+    ``cfg.task.target`` (a new goal, V-B) or the demo's end. ``goals`` (shape (seeds, D)) gives
+    each seed its own goal for those defaults instead, in the same compiled functions (V-B's four
+    targets in one batch). ``evaluate`` runs the greedy policy once per key of ``keys`` (shape
+    (seeds, n, 2)); without keys once per seed with its own key.
+    """
+    agent, targets = build(cfg, demo, hierarchical, plant)
+    target = getattr(cfg.task, "target", None)
+    goal = jnp.asarray(demo[-1] if target is None else target, jnp.float32)
+    if goals is None:
+        goals = jnp.broadcast_to(goal, (cfg.seeds, *goal.shape))
+    goals = jnp.asarray(goals, jnp.float32)
+    if goals.shape[0] != cfg.seeds:
+        raise ValueError(f"goals has {goals.shape[0]} rows for {cfg.seeds} seeds")
+    x0 = jnp.asarray(demo[0], jnp.float32)
+
+    def trainer_for(goal: Array):
+        reward = trainer_reward(cfg, goal) if reward_fn is None else reward_fn
+        metrics = metrics_fn
+        if metrics is None:
+            metrics = lambda episode: cfg.task.distances(episode.positions, goal)  # noqa: E731
+        return reward, metrics, make_trainer(agent, reward, metrics, x0, cfg.train)
+
+    def init_one(key: Array, goal: Array):
+        _, metrics, trainer = trainer_for(goal)
+        key_sub, key_meta, key_init = jax.random.split(key, 3)
+        sub_actor, sub_losses = fit_actor(
+            key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets, cfg.pretrain_iters
+        )
+        meta_actor, meta_losses = fit_actor(
+            key_meta,
+            agent.meta.actor,
+            targets.meta_inputs,
+            targets.meta_targets,
+            cfg.pretrain_iters,
+        )
+        state, pre = trainer.init(key_init, sub_actor, meta_actor)
+        report = {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}
+        report |= {f"pretrained_{k}": v for k, v in metrics(pre).items()}
+        return state, report, pre.positions
+
+    init = jax.jit(lambda keys: jax.vmap(init_one)(keys, goals))
+    chunk = jax.jit(
+        lambda states: jax.vmap(lambda s, g: trainer_for(g)[2].chunk(s))(states, goals),
+        donate_argnums=0,
+    )
+
+    def greedy(state, key, goal):
+        return agent.episode(state.agent, trainer_for(goal)[0], x0, key, 0.0)
+
+    many = jax.jit(
+        lambda states, keys: jax.vmap(jax.vmap(greedy, in_axes=(None, 0, None)))(
+            states, keys, goals
+        )
+    )
+    once = jax.jit(lambda states: jax.vmap(lambda s, g: greedy(s, s.key, g))(states, goals))
+
+    def evaluate(states, keys=None):
+        return once(states) if keys is None else many(states, keys)
+
+    return Run(agent, init, chunk, evaluate)
+
+
+def trainer_reward(cfg: HRLConfig, goal: Array):
+    """``reward_fn(t, x, xd, info)`` of the task, term by term, towards ``goal``."""
+    return lambda t, x, xd, info: cfg.task.reward_terms(goal, t, x, xd)
