@@ -8,6 +8,9 @@ bad demo with a line naming the file and the problem before anything is written,
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -119,21 +122,15 @@ def test_real_robot_chain_rtde_fit_train_render_export(tmp_path, capsys):
     exported = load_any(tmp_path / "servoL.csv")
     assert exported.num_samples == 401 and abs(exported.dt - 0.008) < 1e-9
     np.testing.assert_allclose(exported.orientation[0], demo.orientation[0], atol=1e-6)
-    from hdmpjax.commands import render
-
-    if render.__name__ and _has_gl():
-        render.main([str(out), "--max-steps", "20", "--width", "64", "--height", "48"])
-        assert (out / "render.mp4").stat().st_size > 0
-
-
-def _has_gl() -> bool:
-    try:
-        from hdmpjax import render
-
-        render.ffmpeg_exe()
-        return True
-    except (RuntimeError, ImportError):
-        return False
+    # render in its own process: the GL backend must be chosen before mujoco is imported
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    cmd = [sys.executable, "-m", "hdmpjax", "render", str(out), "--max-steps", "20",
+           "--width", "64", "--height", "48"]  # fmt: skip
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+    if proc.returncode and "ffmpeg" in proc.stderr and not os.environ.get("HDMPJAX_REQUIRE_RENDER"):
+        pytest.skip("no ffmpeg for the MP4 (the render extra)")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert (out / "render.mp4").stat().st_size > 0
 
 
 def test_load_any_reads_rtde_and_names_a_binary_file(tmp_path):

@@ -51,6 +51,10 @@ class PickPlaceConfig(HRLConfig):
 
     case: int = 1
     """1: the horizontal/vertical demo; 2: the same with the object moved (paper V-C)."""
+    physics: bool = True
+    """Track the DMP with the UR3 in MJX. False: the DMP's output is the pose, the object counts
+    as held (G = 0) and success is not measured (NaN); a fast CPU study of eq. 7's path and
+    goal terms only, not a result."""
     env: SceneConfig = SceneConfig(object_pos=None, object_noise=0.005, max_contact_points=16)
     """The UR3 scene (``hdmpjax.envs.SceneConfig``): the object's start ``env.object_pos``
     (before its noise; the case's when None), whose uniform xy noise ``env.object_noise``
