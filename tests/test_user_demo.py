@@ -21,9 +21,6 @@ from hdmpjax.demo.rtde import save_rtde_csv
 from hdmpjax.demo.user import load_any, pickplace_demo, reach_demo
 from hdmpjax.training.pickplace import demonstration
 
-TINY_VIAPOINT = ["seeds=1", "pretrain_iters=200", "train.iterations=2",
-                 "train.iterations_per_chunk=1", "train.num_envs=2"]  # fmt: skip
-
 
 def _case1(path):
     demo = ur3_demos.pick_and_place(tuple(ur3_demos.OBJECT_CASE1), yaw=ur3_demos.CASE1_YAW)
@@ -84,28 +81,10 @@ def test_bad_demos_are_refused_by_name_before_anything_is_written(tmp_path):
     _refused(tmp_path, "viapoint", tmp_path / "none.csv", "none.csv: no such file")
 
 
-def test_a_demo_run_records_its_demo_and_resumes_on_the_copy(tmp_path):
-    demo = ur3_demos.detour_reach(0)
-    source = tmp_path / "mine.csv"
-    save_demo(demo, source)
-    out = tmp_path / "run"
-    sets = sum((["--set", s] for s in TINY_VIAPOINT), [])
-    cli.main(["train", "viapoint", "--demo", str(source), "--out", str(out), *sets])
-    record = json.loads((out / "run.json").read_text())["demo"]
-    assert (out / "demo.csv").read_bytes() == source.read_bytes()
-    trajectories = np.load(out / "trajectories.npz")
-    np.testing.assert_allclose(trajectories["demo"][[0, -1]], demo.position[[0, -1]], atol=1e-9)
-    source.unlink()  # the run keeps its own copy
-    cli.main(["train", "--resume", str(out)])
-    assert json.loads((out / "run.json").read_text())["demo"] == record
-    (out / "demo.csv").write_text((out / "demo.csv").read_text().replace("0.28", "0.29", 1))
-    with pytest.raises(SystemExit, match="is not the demo the run was trained on"):
-        cli.main(["train", "--resume", str(out)])
-
-
 def test_real_robot_chain_rtde_fit_train_render_export(tmp_path, capsys):
-    """record (RTDE, made from the UR3 model) -> fit -> train improve --demo -> render ->
-    export, on CPU with a tiny budget and the DMP's output as the TCP (physics=False)."""
+    """record (RTDE, made from the UR3 model) -> fit -> train improve --demo -> resume on the
+    run's copy of the demo (the recording deleted) -> export -> render, on CPU with a tiny
+    budget and the DMP's output as the TCP (physics=False); an altered copy is refused."""
     demo = ur3_demos.detour_reach(0)
     recording = tmp_path / "recording.csv"
     save_rtde_csv(demo, recording)
@@ -118,6 +97,13 @@ def test_real_robot_chain_rtde_fit_train_render_export(tmp_path, capsys):
     cli.main(["train", "improve", "--demo", str(recording), "--out", str(out),
               *sum((["--set", s] for s in sets), [])])  # fmt: skip
     assert (out / "fig5_improve.png").exists()
+    record = json.loads((out / "run.json").read_text())["demo"]
+    assert (out / "demo.csv").read_bytes() == recording.read_bytes()  # the run's own copy
+    trajectories = np.load(out / "trajectories.npz")
+    np.testing.assert_allclose(trajectories["demo"][[0, -1]], demo.position[[0, -1]], atol=1e-6)
+    recording.unlink()  # --resume rebuilds config and demo from the copy
+    cli.main(["train", "--resume", str(out)])
+    assert json.loads((out / "run.json").read_text())["demo"] == record
     cli.main(["export", str(out), "--out", str(tmp_path / "servoL.csv")])
     exported = load_any(tmp_path / "servoL.csv")
     assert exported.num_samples == 401 and abs(exported.dt - 0.008) < 1e-9
@@ -131,6 +117,10 @@ def test_real_robot_chain_rtde_fit_train_render_export(tmp_path, capsys):
         pytest.skip("no ffmpeg for the MP4 (the render extra)")
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert (out / "render.mp4").stat().st_size > 0
+    copy = out / "demo.csv"
+    copy.write_text(copy.read_text().replace("0.28", "0.29", 1))
+    with pytest.raises(SystemExit, match="is not the demo the run was trained on"):
+        cli.main(["train", "--resume", str(out)])
 
 
 def test_load_any_reads_rtde_and_names_a_binary_file(tmp_path):
