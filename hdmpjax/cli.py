@@ -123,7 +123,9 @@ def main(argv: list[str] | None = None) -> None:
     fit_p.add_argument("--rate", type=float, default=125.0, help="resample to this rate [Hz]")
     fit_p.add_argument("--basis", type=int, default=50, help="number of RBF basis functions")
     fit_p.add_argument("--gripper-column", default=None, help="gripper column of an RTDE CSV")
-    fit_p.add_argument("--formulation", default="paper", choices=("paper", "unscaled", "pastor"))
+    fit_p.add_argument(
+        "--formulation", default="paper", choices=("paper", "unscaled", "pastor", "rotated")
+    )
     export_p = sub.add_parser("export", help="a run's learned trajectory as an RTDE-column CSV")
     export_p.add_argument("run", type=Path)
     export_p.add_argument("--seed-index", type=int, default=0)

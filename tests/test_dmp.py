@@ -224,3 +224,43 @@ def test_rotated_formulation_turns_and_stretches_the_shape_with_the_goal():
     assert float(jnp.max(jnp.abs(turned - want))) < 1e-3  # the fit's own error is < 1 mm
     kept = roll(dmp.DMPSystem(formulation="unscaled"), g, None)
     assert float(jnp.max(jnp.abs(kept - want))) > 0.02
+
+
+@pytest.mark.parametrize("formulation", ["paper", "unscaled", "pastor", "rotated"])
+def test_each_formulation_moves_the_path_with_the_goal_as_documented(formulation):
+    """A new goal through the public API (``fit_rbf`` -> ``task.replace(g=...)`` ->
+    ``rollout_task``): eq. 1 is linear in (x - x0, g - x0, f), so each formulation's rule is exact.
+    ``paper``: each scaled dimension's path scales by its amplitude ratio; ``unscaled`` and
+    ``pastor``: f stays in world units, the path moves by the forcing-free response to the goal
+    step (Pastor's with its s-term); ``rotated``: the path turns and stretches with the
+    start-goal span (``span_map``)."""
+    from hdmpjax.demo import ur3_demos
+
+    pos = np.asarray(ur3_demos.detour_reach(0).position)
+    dt, n = 0.008, len(pos) - 1
+    system = dmp.DMPSystem(formulation=formulation)
+    rbf = dmp.fit_rbf(system, pos, dt, num_basis=50)
+    task = rbf.task
+    x0, g = np.asarray(task.x0), np.asarray(task.g)
+    c, s = np.cos(0.5), np.sin(0.5)
+    g2 = x0 + 1.5 * np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ (g - x0)
+    moved_task = task.replace(g=jnp.asarray(g2, task.g.dtype))
+    base = np.asarray(dmp.rollout_task(system, task, rbf.forcing, n, dt))
+    moved = np.asarray(dmp.rollout_task(system, moved_task, rbf.forcing, n, dt))
+    assert dmp.rmse(base, pos) < 1e-5  # the fit itself
+
+    def free(t):  # the same task without a forcing term
+        return np.asarray(dmp.rollout_task(system, t, lambda _: jnp.zeros(3), n, dt))
+
+    if formulation == "paper":
+        ratio = np.where(np.asarray(task.scaled), (g2 - x0) / (g - x0), 1.0)
+        unscaled_dims = ~np.asarray(task.scaled)  # these keep f in world units
+        predicted = x0 + ratio * (base - x0)
+        predicted[:, unscaled_dims] = (base + free(moved_task) - free(task))[:, unscaled_dims]
+    elif formulation in ("unscaled", "pastor"):
+        predicted = base + free(moved_task) - free(task)
+    else:
+        span = transformation.span_map(jnp.asarray(g - x0), jnp.asarray(g2 - x0), jnp.ones(3, bool))
+        predicted = x0 + (base - x0) @ np.asarray(span).T
+    np.testing.assert_allclose(moved, predicted, atol=2e-6)
+    assert np.abs(moved - base).max() > 0.05  # the goal change moved the path

@@ -32,6 +32,9 @@ class DMPTask:
     tau: Array  # () duration in seconds
     scaled: Array  # (D,) bool, dimensions that take the (g - x0) scale
     xd0: Array  # (D,) initial velocity dx/dt
+    reference: Array | None = None
+    """(D,) the demonstration's ``g - x0``: under the ``rotated`` formulation a new goal turns and
+    stretches the forcing term by the map from this span to the new ``g - x0``."""
 
 
 def task_from_positions(
@@ -50,6 +53,7 @@ def task_from_positions(
         tau=jnp.asarray((positions.shape[0] - 1) * dt, positions.dtype),
         scaled=jnp.abs(g - x0) >= min_amplitude,
         xd0=jnp.zeros_like(x0) if xd0 is None else jnp.asarray(xd0),
+        reference=g - x0,
     )
 
 
@@ -74,10 +78,13 @@ def forcing_target(system: DMPSystem, task: DMPTask, positions: Array, dt: float
 
 
 def rollout_task(system: DMPSystem, task: DMPTask, forcing_fn, num_steps: int, dt: float) -> Array:
-    """Integrates ``forcing_fn`` over the task; returns (num_steps + 1, D) positions."""
+    """Integrates ``forcing_fn`` over the task; returns (num_steps + 1, D) positions. Every
+    formulation of ``system`` applies, ``rotated`` with the task's fitted span as its reference
+    (change ``task.g`` with ``task.replace(g=...)`` and the forcing term follows the new span)."""
     return transformation.rollout(
-        system, forcing_fn, task.x0, task.g, task.tau, task.scaled, num_steps, dt, task.xd0
-    )
+        system, forcing_fn, task.x0, task.g, task.tau, task.scaled, num_steps, dt, task.xd0,
+        task.reference,
+    )  # fmt: skip
 
 
 @struct.dataclass
