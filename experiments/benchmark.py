@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from hdmpjax import dmp
@@ -79,6 +80,25 @@ def bench_dmp(batches: list[int]) -> list[dict]:
                 )
             )
             print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def bench_fit(batches: list[int]) -> list[dict]:
+    """RBF fits (50 basis functions) of a batch of demonstrations in one compiled call
+    (``dmp.fit_rbf_batch``): the detour demo moved and stretched per batch member."""
+    demo = np.asarray(poor_detour(0).position)
+    system = dmp.DMPSystem()
+    rows = []
+    for batch in batches:
+        rng = np.random.default_rng(batch)
+        demos = demo[None] * rng.uniform(0.8, 1.2, (batch, 1, 3)) + rng.normal(
+            0, 0.05, (batch, 1, 3)
+        )
+        fit = lambda p: dmp.fit_rbf_batch(system, p, DT, num_basis=50).weights  # noqa: E731
+        compile_s, run_s = timed(fit, jnp.asarray(demos, jnp.float32))
+        row = dict(bench="dmp_fit", batch=batch, samples=demo.shape[0], run_s=run_s)
+        rows.append({**row, "compile_s": round(compile_s, 3), "fits_per_s": batch / run_s})
+        print(json.dumps(rows[-1]), flush=True)
     return rows
 
 
@@ -150,7 +170,7 @@ def main() -> None:
     print(json.dumps(env), flush=True)
     rows = []
     if not args.skip_dmp:
-        rows = [bench_numpy_reference(), *bench_dmp(args.batches)]
+        rows = [bench_numpy_reference(), *bench_dmp(args.batches), *bench_fit(args.batches)]
         ref = rows[0]["rollouts_per_s"]
         for row in rows[1:]:
             row["speedup_vs_numpy"] = row["rollouts_per_s"] / ref

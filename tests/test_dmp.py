@@ -264,3 +264,22 @@ def test_each_formulation_moves_the_path_with_the_goal_as_documented(formulation
         predicted = x0 + (base - x0) @ np.asarray(span).T
     np.testing.assert_allclose(moved, predicted, atol=2e-6)
     assert np.abs(moved - base).max() > 0.05  # the goal change moved the path
+
+
+def test_a_batch_of_demos_fits_in_one_call_like_one_at_a_time():
+    """``fit_rbf_batch``: 8 demonstrations (the detour moved and stretched) in one compiled call
+    give the weights of separate ``fit_rbf`` calls, and each reproduces its own demo."""
+    from hdmpjax.demo import ur3_demos
+
+    pos = np.asarray(ur3_demos.detour_reach(0).position)
+    rng = np.random.default_rng(0)
+    batch = pos[None] * rng.uniform(0.8, 1.2, (8, 1, 3)) + rng.normal(0, 0.05, (8, 1, 3))
+    system = dmp.DMPSystem(formulation="unscaled")
+    fits = dmp.fit_rbf_batch(system, jnp.asarray(batch), 0.008, num_basis=30)
+    chex.assert_shape(fits.weights, (8, 3, 30))
+    for k in (0, 7):
+        one = dmp.fit_rbf(system, jnp.asarray(batch[k]), 0.008, num_basis=30)
+        np.testing.assert_allclose(fits.weights[k], one.weights, rtol=1e-3, atol=1e-3)  # f32 solves
+        mine = jax.tree_util.tree_map(lambda leaf, k=k: leaf[k], fits)
+        path = dmp.rollout_task(system, mine.task, mine.forcing, len(pos) - 1, 0.008)
+        assert dmp.rmse(path, batch[k]) < 1e-4

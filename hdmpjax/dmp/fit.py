@@ -12,6 +12,8 @@ accelerations ``(xd_{n+1} - xd_n) / dt``. Target ``n`` belongs to the phase ``s_
 
 from __future__ import annotations
 
+import functools
+
 import chex
 import jax
 import jax.numpy as jnp
@@ -99,10 +101,12 @@ class RBFDMP:
         return forcing.rbf_forcing(self.basis, self.weights, s)
 
 
+@functools.partial(jax.jit, static_argnames=("num_basis",))
 def fit_rbf(
     system: DMPSystem, positions: Array, dt: float, num_basis: int = 50, ridge: float = 1e-8
 ) -> RBFDMP:
-    """Least-squares RBF weights for a (T, D) demonstration (ridge-regularised normal equations)."""
+    """Least-squares RBF weights for a (T, D) demonstration (ridge-regularised normal equations);
+    compiled once per shape and ``num_basis``."""
     task = task_from_positions(positions, dt)
     target = forcing_target(system, task, positions, dt)  # (T - 1, D)
     basis = forcing.make_basis(num_basis, system.alpha)
@@ -111,6 +115,15 @@ def fit_rbf(
     gram = phi.T @ phi + ridge * jnp.eye(num_basis)
     weights = jnp.linalg.solve(gram, phi.T @ target).T
     return RBFDMP(task=task, basis=basis, weights=weights)
+
+
+@functools.partial(jax.jit, static_argnames=("num_basis",))
+def fit_rbf_batch(
+    system: DMPSystem, positions: Array, dt: float, num_basis: int = 50, ridge: float = 1e-8
+) -> RBFDMP:
+    """``fit_rbf`` of a (B, T, D) batch of demonstrations of one length in one compiled call
+    (``vmap``); every leaf of the returned ``RBFDMP`` has a leading batch axis."""
+    return jax.vmap(lambda p: fit_rbf(system, p, dt, num_basis, ridge))(positions)
 
 
 def rmse(a: Array, b: Array) -> float:
