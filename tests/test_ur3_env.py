@@ -90,7 +90,21 @@ def _jit_rollout(env):
 
         return jax.lax.scan(body, state, actions)
 
-    return jax.jit(jax.vmap(episode))
+    return _optimised(jax.jit(jax.vmap(episode)))
+
+
+def _optimised(fn):
+    """``fn`` compiled at XLA's default -O2 on its first call, whatever ``XLA_FLAGS`` says: the
+    suite compiles at -O0 (tests/conftest.py), under which this MJX rollout ran 15 minutes."""
+    compiled = {}
+
+    def call(*args):
+        if "fn" not in compiled:
+            lowered = fn.lower(*args)
+            compiled["fn"] = lowered.compile(compiler_options={"xla_backend_optimization_level": 2})
+        return compiled["fn"](*args)
+
+    return call
 
 
 @pytest.fixture(scope="module")
