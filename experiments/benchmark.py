@@ -173,7 +173,8 @@ def main() -> None:
         rows = [bench_numpy_reference(), *bench_dmp(args.batches), *bench_fit(args.batches)]
         ref = rows[0]["rollouts_per_s"]
         for row in rows[1:]:
-            row["speedup_vs_numpy"] = row["rollouts_per_s"] / ref
+            if "rollouts_per_s" in row:  # the fit rows have fits_per_s
+                row["speedup_vs_numpy"] = row["rollouts_per_s"] / ref
     if args.train_batches:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from bench_train import bench_training
