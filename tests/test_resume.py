@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hdmpjax.training import checkpoint
+
 ROOT = Path(__file__).resolve().parents[1]
 SETS = [
     "seeds=2",
@@ -66,8 +68,8 @@ def assert_same_run(a: Path, b: Path) -> None:
         assert sa[agent]["via1_dist_m"] == sb[agent]["via1_dist_m"]
         assert sa[agent]["return"] == sb[agent]["return"]
     for agent in ("hrl", "flat"):
-        best = f"checkpoints/{agent}_best.json"
-        assert (a / best).read_text() == (b / best).read_text()
+        best = checkpoint.best(a / "checkpoints" / agent)
+        assert best is not None and best == checkpoint.best(b / "checkpoints" / agent)
 
 
 def start(out: Path) -> subprocess.Popen:
@@ -132,8 +134,13 @@ def test_overwritten_checkpoint_bytes_fall_back_a_step_and_resume_identically(tm
     data = bytearray(big.read_bytes())
     data[len(data) // 2 : len(data) // 2 + 64] = bytes(range(64))
     big.write_bytes(bytes(data))
-    err = train("--resume", str(broken)).stderr
+    done = train("--resume", str(broken))
+    err = done.stderr
     assert f"checkpoint {step} unreadable" in err, err
+    # the finished agent is neither pre-trained nor compiled again; the other one not pre-trained
+    assert "[hrl] already trained (4 iterations): not compiled again" in done.stdout
+    for agent in ("hrl", "flat"):
+        assert f"[{agent}] pre-trained state restored" in done.stdout
     assert (step.parent / "4.unreadable").is_dir() and (step.parent / "4").is_dir()  # redone
     assert "took over the stale lock" in err  # the copied run.lock names a dead process
     assert_same_run(full, broken)

@@ -54,13 +54,12 @@ def test_checkpoints_keep_the_newest_and_the_best_by_greedy_return(tiny_run):
         if (int(r["iteration"]) + 1) % chunk == 0:
             ends.setdefault(int(r["iteration"]) + 1, []).append(float(r["eval_return"]))
     best_step = max(ends, key=lambda k: np.mean(ends[k]))
-    record = json.loads((out / "checkpoints" / "hrl_best.json").read_text())
-    assert record["step"] == best_step
-    # the CSV holds 6 significant digits
-    assert record["eval_return"] == pytest.approx(np.mean(ends[best_step]), rel=1e-4)
-    assert (out / "checkpoints" / "hrl_best" / str(best_step)).is_dir()
+    step, value = checkpoint.best(out / "checkpoints" / "hrl")
+    assert step == best_step
+    assert value == pytest.approx(np.mean(ends[best_step]), rel=1e-4)  # the CSV: 6 digits
     kept = sorted(int(p.name) for p in (out / "checkpoints" / "hrl").iterdir() if p.name.isdigit())
-    assert kept == sorted(ends)[-cfg.train.keep_checkpoints :]
+    newest = sorted(ends)[-cfg.train.keep_checkpoints :]
+    assert kept == sorted(set(newest) | {best_step})
 
 
 def test_seeds_differ_and_results_are_finite(tiny_run):
@@ -83,6 +82,22 @@ def test_checkpoint_round_trip(tmp_path):
     back = checkpoint.restore(tmp_path / "ck", tree)
     np.testing.assert_array_equal(back["a"], tree["a"])
     assert int(back["b"]["c"]) == 7
+
+
+def test_checkpoints_keep_the_newest_steps_and_the_best_one(tmp_path):
+    """One orbax manager keeps the newest ``keep`` steps and the best by greedy return; a NaN
+    return never becomes the best."""
+    tree = {"a": np.arange(3.0)}
+    returns = {1: -5.0, 2: -1.0, 3: -4.0, 4: np.nan, 5: -3.0}
+    with checkpoint.Checkpoints(tmp_path / "ck", keep=2) as saved:
+        for step, value in returns.items():
+            saved.save(step, {"a": tree["a"] + step}, value)
+        assert saved.best_step() == 2
+    kept = sorted(int(p.name) for p in (tmp_path / "ck").iterdir() if p.name.isdigit())
+    assert kept == [2, 4, 5]
+    assert checkpoint.best(tmp_path / "ck") == (2, -1.0)
+    back = checkpoint.restore(tmp_path / "ck", tree, step=2)
+    np.testing.assert_array_equal(back["a"], tree["a"] + 2)
 
 
 def _truncate_arrays(step_dir):

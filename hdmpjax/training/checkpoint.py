@@ -14,6 +14,7 @@ from typing import Any
 import jax
 import numpy as np
 import orbax.checkpoint as ocp
+from orbax.checkpoint.checkpoint_managers import preservation_policy as policies
 
 from hdmpjax.training import rundir
 
@@ -48,35 +49,88 @@ def _os_error(err: BaseException | None) -> OSError | None:
     return None
 
 
-def save(directory: str | Path, step: int, state: Any, keep: int = 3) -> Path:
-    """Writes ``state`` (any pytree of arrays) as step ``step``; keeps the last ``keep`` steps.
+def _rank(metrics: dict) -> float:
+    """The greedy return a step is ranked by; NaN ranks last, so it never becomes the best."""
+    value = float(metrics["eval_return"])
+    return value if np.isfinite(value) else -np.inf
+
+
+def _manager(directory: Path, keep: int | None) -> ocp.CheckpointManager:
+    """The orbax manager of one agent's checkpoints: steps ranked by ``_rank`` of their
+    metrics; with ``keep``, it keeps the newest ``keep`` steps and the best one
+    (``AnyPreservationPolicy([LatestN(keep), BestN(n=1)])``) and deletes the rest."""
+    policy = None
+    if keep is not None:
+        best = policies.BestN(get_metric_fn=_rank, n=1, keep_checkpoints_without_metrics=False)
+        policy = policies.AnyPreservationPolicy([policies.LatestN(n=keep), best])
+    options = ocp.CheckpointManagerOptions(
+        best_fn=_rank, best_mode="max", preservation_policy=policy, create=keep is not None
+    )
+    return ocp.CheckpointManager(directory, options=options)
+
+
+class Checkpoints:
+    """One agent's checkpoints, one long-lived orbax ``CheckpointManager`` (use as a context
+    manager): ``save`` writes a step with its greedy return; the newest ``keep`` steps and the
+    best one by that return are kept, older ones deleted by orbax's preservation policy.
 
     Orbax writes into a temporary folder and renames it when complete, so a process killed
-    mid-write leaves the previous step intact. The step folder then gets ``CHECKSUM`` (the
+    mid-write leaves the previous step intact. Each step folder then gets ``CHECKSUM`` (the
     arrays' sha256), which ``restore`` verifies. A failed write (a full disk: orbax raises from
-    its event loop) is raised as an ``OSError`` naming the step folder and the cause.
+    its event loop) is raised as an ``OSError`` naming the step folder and the cause; the next
+    ``save`` tries again (a run resumed after it rewrites the lost step and its metrics).
     """
-    directory = Path(directory).absolute()
-    state = jax.device_get(state)
-    options = ocp.CheckpointManagerOptions(max_to_keep=keep, create=True)
-    try:
-        with ocp.CheckpointManager(directory, options=options) as manager:
-            manager.save(step, args=ocp.args.StandardSave(state))
-            manager.wait_until_finished()
-        record = json.dumps({"sha256": checksum(state)})
-        rundir.write_text(directory / str(step) / CHECKSUM, record)
-    except Exception as err:
-        cause = _os_error(err)
-        if cause is None and shutil.disk_usage(directory.parent).free < nbytes(state):
-            cause = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        if cause is None:
-            raise
-        raise OSError(
-            cause.errno,
-            f"{cause.strerror or cause} (a checkpoint needs about {nbytes(state)} bytes)",
-            str(directory / str(step)),
-        ) from err
-    return directory / str(step)
+
+    def __init__(self, directory: str | Path, keep: int = 3):
+        self.directory = Path(directory).absolute()
+        self._manager = _manager(self.directory, keep)
+
+    def __enter__(self) -> Checkpoints:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        try:
+            self._manager.close()
+        except Exception:  # a failed save already raised; closing must not mask it
+            pass
+
+    def save(self, step: int, state: Any, eval_return: float | None = None) -> Path:
+        state = jax.device_get(state)
+        metrics = None if eval_return is None else {"eval_return": float(eval_return)}
+        folder = self.directory / str(step)
+        try:
+            self._manager.save(step, args=ocp.args.StandardSave(state), metrics=metrics)
+            self._manager.wait_until_finished()
+            rundir.write_text(folder / CHECKSUM, json.dumps({"sha256": checksum(state)}))
+        except Exception as err:
+            self._manager.reload()  # forget the step that was not written
+            raise _write_error(err, folder, state) from err
+        return folder
+
+    def best_step(self) -> int | None:
+        return self._manager.best_step()
+
+
+def _write_error(err: Exception, folder: Path, state: Any) -> Exception:
+    """``err`` as an ``OSError`` naming ``folder`` and its cause (with the bytes a checkpoint
+    needs), when it comes from the file system or the disk is full; else ``err`` itself."""
+    cause = _os_error(err)
+    if cause is None and shutil.disk_usage(folder.parent.parent).free < nbytes(state):
+        cause = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    if cause is None:
+        return err
+    message = f"{cause.strerror or cause} (a checkpoint needs about {nbytes(state)} bytes)"
+    return OSError(cause.errno, message, str(folder))
+
+
+def save(directory: str | Path, step: int, state: Any, keep: int = 3) -> Path:
+    """Writes ``state`` (any pytree of arrays) as step ``step`` and keeps the last ``keep``
+    steps: ``Checkpoints.save`` for a single write."""
+    with Checkpoints(directory, keep) as saved:
+        return saved.save(step, state)
 
 
 def clean_temporary(directory: str | Path) -> list[Path]:
@@ -98,6 +152,23 @@ def latest_step(directory: str | Path) -> int | None:
         return None
     with ocp.CheckpointManager(directory) as manager:
         return manager.latest_step()
+
+
+def best(directory: str | Path) -> tuple[int, float] | None:
+    """(step, greedy return) of the step in ``directory`` with the best greedy return (None if
+    no step has one)."""
+    directory = Path(directory).absolute()
+    if not directory.exists():
+        return None
+    with _manager(directory, None) as manager:
+        step = manager.best_step() if manager.all_steps() else None
+        return None if step is None else (step, float(manager.metrics(step)["eval_return"]))
+
+
+def best_step(directory: str | Path) -> int | None:
+    """The step of ``best(directory)``, None if there is none."""
+    found = best(directory)
+    return None if found is None else found[0]
 
 
 class CheckpointError(ValueError):

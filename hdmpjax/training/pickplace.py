@@ -31,7 +31,6 @@ from hdmpjax.training import checkpoint, rundir
 from hdmpjax.training.builder import DMPConfig, HRLConfig, make_run
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import (
-    best_directory,
     environment,
     prepare_run_dir,
     train_chunks,
@@ -276,19 +275,19 @@ def pretrained_states(states):
 def evaluate_best(
     cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like, final=None, done: int = -1
 ) -> dict:
-    """The ``hrl_best`` checkpoint (best greedy return seen in training) on the same evaluation
+    """The best ``hrl`` checkpoint (best greedy return seen in training) on the same evaluation
     episodes as the final parameters: the final ones come one actor update after any greedy
     check, so a run can hold the task in every logged iteration and still lose it at the end.
     When the best checkpoint is the final one (its step is ``done``), ``final``'s report is
     reused: the same parameters on the same episodes."""
-    directory = best_directory(out / "checkpoints", "hrl")
-    step = checkpoint.latest_step(directory)
+    directory = out / "checkpoints" / "hrl"
+    step = checkpoint.best_step(directory)
     if step is None:
         return {}
     if step == done and final is not None:
         report = final
     else:
-        states = checkpoint.restore(directory, like)
+        states = checkpoint.restore(directory, like, step)
         report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
     keys = ("success_rate", "success_rate_per_seed", "learned_path_length_m", "grasp_dist_m",
             "release_dist_m", "return", "return_per_seed", "return_m")  # fmt: skip
@@ -305,8 +304,7 @@ def restore_run(run: Path, cfg: PickPlaceConfig, which: str = "latest", demo=Non
     _, init, _, evaluate, metrics_fn = make_pickplace(cfg, demo)
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
     like = jax.eval_shape(init, keys)[0]
-    root = run / "checkpoints"
-    states = checkpoint.restore(
-        root / "hrl" if which == "latest" else best_directory(root, "hrl"), like
-    )
+    directory = run / "checkpoints" / "hrl"
+    step = checkpoint.best_step(directory) if which == "best" else None
+    states = checkpoint.restore(directory, like, step)
     return evaluate, metrics_fn, states

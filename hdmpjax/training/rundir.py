@@ -107,15 +107,15 @@ def check_writable(out: str | Path) -> None:
 
 def check_space(out: str | Path, bytes_per_checkpoint: int, checkpoints: int = 2) -> None:
     """``RunDirError`` ("No space left on device") when the file system of ``out`` has less free
-    space than ``checkpoints`` checkpoints of ``bytes_per_checkpoint`` (the next one and the best
-    one; older steps are deleted only after a new one is complete)."""
+    space than ``checkpoints`` checkpoints of ``bytes_per_checkpoint`` (the pre-trained state and
+    the next step; older steps are deleted only after a new one is complete)."""
     free = shutil.disk_usage(out).free
     need = checkpoints * bytes_per_checkpoint
     if free < need:
         raise RunDirError(
             f"cannot write to {out}: {os.strerror(errno.ENOSPC)}: {free} bytes free, the run "
-            f"needs {bytes_per_checkpoint} bytes per checkpoint ({need} for the next and the "
-            f"best)"
+            f"needs {bytes_per_checkpoint} bytes per checkpoint ({need} for the pre-trained "
+            f"state and the next)"
         )
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import platform
 import signal
 import sys
@@ -50,32 +49,6 @@ def prepare_run_dir(cfg, out: Path, resume: bool, record: dict | None = None) ->
     rundir.accept(out, to_dict(cfg), resume, record)
 
 
-def best_directory(root: Path, name: str) -> Path:
-    """Where ``Best`` keeps agent ``name``'s best checkpoint under ``root`` (checkpoints/)."""
-    return root / f"{name}_best"
-
-
-class Best:
-    """The best checkpoint so far by the greedy return (mean over seeds, measured in a chunk's
-    last iteration, i.e. of the policy one update before the one saved), in
-    ``checkpoints/<name>_best`` with its step and return in ``checkpoints/<name>_best.json``
-    (read back on resume, so resuming keeps the same best)."""
-
-    def __init__(self, root: Path, name: str):
-        self.directory = best_directory(root, name)
-        self.record = root / f"{name}_best.json"
-        self.value = -np.inf
-        if self.record.exists():
-            self.value = json.loads(self.record.read_text())["eval_return"]
-
-    def offer(self, step: int, value: float, states) -> None:
-        if not value > self.value:  # NaN never becomes the best
-            return
-        checkpoint.save(self.directory, step, states, keep=1)
-        rundir.write_json(self.record, {"step": step, "eval_return": value}, indent=None)
-        self.value = value
-
-
 def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bool, shown):
     """The host loop of one agent: compiled chunks, CSV rows, a checkpoint after every chunk.
 
@@ -96,45 +69,57 @@ def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, sho
     started = time.time()  # train.time_limit_s counts pre-training and compile too
     stop.check(name, 0, None)  # a signal during an earlier agent's evaluation
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
-    directory = out / "checkpoints" / name
-    # before pre-training: room for the next and the best checkpoint of this state's size
-    rundir.check_space(out, checkpoint.nbytes(jax.eval_shape(init, keys)[0]))
-    states, pre_losses, pre_positions = jax.block_until_ready(init(keys))
-    print(f"[{name}] pre-trained and initialised in {time.time() - started:.0f} s", flush=True)
+    root = out / "checkpoints"
+    directory, pretrained = root / name, root / f"{name}_pretrained"
+    like = jax.eval_shape(init, keys)
+    # before pre-training: room for the pre-trained state and the kept checkpoints
+    rundir.check_space(out, checkpoint.nbytes(like[0]))
+    if resume:
+        for folder in (directory, pretrained):
+            for path in checkpoint.clean_temporary(folder):
+                print(f"[{name}] removed {path}, left by a killed save", flush=True)
+    if resume and checkpoint.latest_step(pretrained) is not None:
+        states, pre_losses, pre_positions = checkpoint.restore(pretrained, like)
+        print(f"[{name}] pre-trained state restored from {pretrained}", flush=True)
+    else:
+        states, pre_losses, pre_positions = jax.block_until_ready(init(keys))
+        checkpoint.save(pretrained, 0, (states, pre_losses, pre_positions), keep=1)
+        print(f"[{name}] pre-trained and initialised in {time.time() - started:.0f} s", flush=True)
     if cfg.train.budget_note():
         print(f"[{name}] note: {cfg.train.budget_note()}", flush=True)
     done = 0
     if resume:
-        for folder in (directory, best_directory(out / "checkpoints", name)):
-            for path in checkpoint.clean_temporary(folder):
-                print(f"[{name}] removed {path}, left by a killed save", flush=True)
         if checkpoint.latest_step(directory) is not None:
             done, states = checkpoint.restored_step(directory, states)
         log.drop_after(name, done)  # rows of a chunk logged but not checkpointed are redone
     stop.check(name, done, directory)
-    best = Best(out / "checkpoints", name)
+    if done >= cfg.train.total_iterations:
+        print(f"[{name}] already trained ({done} iterations): not compiled again", flush=True)
+        return states, pre_losses, pre_positions
     progress = Progress(cfg.train.total_iterations, name)
     chunk, compile_s = compiled(chunk, states)
     print(f"[{name}] training chunk compiled in {compile_s:.0f} s", flush=True)
     last_chunk_s = 0.0
-    while done < cfg.train.total_iterations:
-        if over_budget(cfg.train.time_limit_s, time.time() - started, last_chunk_s):
-            print(
-                f"[{name}] stopped at iteration {done}: the next chunk (~{last_chunk_s:.0f} s) "
-                f"would end past train.time_limit_s={cfg.train.time_limit_s:g}",
-                flush=True,
-            )
-            break
-        chunk_start = time.time()
-        states, metrics = chunk(states)
-        metrics = jax.device_get(metrics)
-        last_chunk_s = time.time() - chunk_start
-        log.write(name, done, metrics)
-        done += cfg.train.chunk_iterations
-        checkpoint.save(directory, done, states, keep=cfg.train.keep_checkpoints)
-        best.offer(done, float(np.mean(metrics["eval_return"][:, -1])), states)
-        progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
-        stop.check(name, done, directory)
+    with checkpoint.Checkpoints(directory, keep=cfg.train.keep_checkpoints) as saved:
+        while done < cfg.train.total_iterations:
+            if over_budget(cfg.train.time_limit_s, time.time() - started, last_chunk_s):
+                print(
+                    f"[{name}] stopped at iteration {done}: the next chunk (~{last_chunk_s:.0f}"
+                    f" s) would end past train.time_limit_s={cfg.train.time_limit_s:g}",
+                    flush=True,
+                )
+                break
+            chunk_start = time.time()
+            states, metrics = chunk(states)
+            metrics = jax.device_get(metrics)
+            last_chunk_s = time.time() - chunk_start
+            log.write(name, done, metrics)
+            done += cfg.train.chunk_iterations
+            # ranked by the greedy return (mean over seeds) measured in the chunk's last
+            # iteration, i.e. of the policy one update before the one saved
+            saved.save(done, states, float(np.mean(metrics["eval_return"][:, -1])))
+            progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
+            stop.check(name, done, directory)
     return states, pre_losses, pre_positions
 
 
