@@ -2,9 +2,12 @@
 
 ``python experiments/benchmark.py [--out runs/bench.json] [--batches 1 64 1024]``
 
-* ``dmp``: one 201-step, 3-D DMP rollout (normalised RBFs, 50 basis functions; and the 3 x 32
-  MLP forcing term) per (goal, duration), ``jit(vmap(rollout))`` over a batch; rollouts/s.
-* ``numpy_reference``: the same integrator as a plain NumPy loop, one rollout at a time (what a
+* ``dmp``: one 201-step, 3-D DMP rollout (normalised RBFs, 50 basis functions, with the
+  step-exact Euler fit and the any-step RK4 fit; and the 3 x 32 MLP forcing term, Euler) per
+  (goal, duration), ``jit(vmap(rollout))`` over a batch; rollouts/s and the reproduction error of
+  the demo (``error_m``, at the demo's goal and duration, at the demo's step and at 1 ms).
+* ``dmp_fit``: RBF fits of a batch of demos in one compiled call; fits/s.
+* ``numpy_reference``: the Euler integrator as a plain NumPy loop, one rollout at a time (what a
   user of today's DMP libraries gets), measured in the same run as the baseline.
 
 Timing follows mjx's testspeed: compile with ``jit(f).lower(...).compile()``, then the minimum over
@@ -50,14 +53,24 @@ def bench_dmp(batches: list[int]) -> list[dict]:
     demo = poor_detour(0).position
     num_steps = demo.shape[0] - 1
     system = dmp.DMPSystem()
-    rbf = dmp.fit_rbf(system, demo, DT, num_basis=50)
+    euler = dmp.fit_rbf(system, demo, DT, num_basis=50, integrator="euler")
+    rk4 = dmp.fit_rbf(system, demo, DT, num_basis=50, integrator="rk4")
     net, _ = jax.jit(lambda k: fit_mlp(k, system, demo, DT, num_iters=2000))(jax.random.PRNGKey(0))
+    net_error = dmp.rmse(
+        dmp.rollout_task(system, net.task, net.forcing, num_steps, DT, "euler"), demo
+    )
     rows = []
-    for name, model in (("rbf50", rbf), ("mlp3x32", net)):
+    models = (("rbf50", euler, "euler"), ("rbf50", rk4, "rk4"), ("mlp3x32", net, "euler"))
+    for name, model, integrator in models:
+        if name == "rbf50":
+            error = {"demo_step": dmp.reproduction_rmse(system, model, demo, DT, DT),
+                     "1ms": dmp.reproduction_rmse(system, model, demo, DT, 1e-3)}  # fmt: skip
+        else:
+            error = {"demo_step": net_error}
 
-        def rollouts(goals, taus, model=model):
+        def rollouts(goals, taus, model=model, integrator=integrator):
             one = lambda g, tau: dmp.rollout_task(  # noqa: E731
-                system, model.task.replace(g=g, tau=tau), model.forcing, num_steps, DT
+                system, model.task.replace(g=g, tau=tau), model.forcing, num_steps, DT, integrator
             )
             return jax.vmap(one)(goals, taus)
 
@@ -72,6 +85,8 @@ def bench_dmp(batches: list[int]) -> list[dict]:
                 dict(
                     bench="dmp_rollout",
                     forcing=name,
+                    integrator=integrator,
+                    error_m=error,
                     batch=batch,
                     steps=num_steps,
                     compile_s=round(compile_s, 3),
@@ -106,7 +121,7 @@ def bench_numpy_reference(repeats: int = 20) -> dict:
     """One rollout of the same RBF DMP in a plain NumPy loop (the baseline)."""
     demo = poor_detour(0).position
     system = dmp.DMPSystem()
-    rbf = dmp.fit_rbf(system, demo, DT, num_basis=50)
+    rbf = dmp.fit_rbf(system, demo, DT, num_basis=50, integrator="euler")
     c, h = np.asarray(rbf.basis.centres), np.asarray(rbf.basis.widths)
     w, x0, g = np.asarray(rbf.weights), np.asarray(rbf.task.x0), np.asarray(rbf.task.g)
     tau, K, D, alpha = float(rbf.task.tau), system.K, system.D, system.alpha

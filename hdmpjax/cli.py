@@ -45,8 +45,14 @@ def fit(args: argparse.Namespace) -> None:
         sys.exit(f"error: {err}")
     demo = demo.resample(args.rate)
     system = dmp.DMPSystem(formulation=args.formulation)
-    rbf = dmp.fit_rbf(system, demo.position, demo.dt, num_basis=args.basis)
-    path = dmp.rollout_task(system, rbf.task, rbf.forcing, demo.num_samples - 1, demo.dt)
+    try:
+        rbf = dmp.fit_rbf(system, demo.position, demo.dt, args.basis, integrator=args.integrator)
+    except ValueError as err:
+        sys.exit(f"error: {args.demo}: {err}")
+    path = rbf.rollout(system, demo.num_samples - 1, demo.dt)
+    steps = {"1 ms": 1e-3, "2x the step": 2 * demo.dt}
+    if abs(demo.dt / 1e-3 - round(demo.dt / 1e-3)) > 1e-6:
+        steps.pop("1 ms")  # 1 ms does not divide the step: compared at no common sample
     report = {
         "demo": str(args.demo),
         "samples": demo.num_samples,
@@ -54,8 +60,13 @@ def fit(args: argparse.Namespace) -> None:
         "dims": demo.num_dims,
         "formulation": args.formulation,
         "basis": args.basis,
+        "integrator": args.integrator,
         "rmse_m": dmp.rmse(path, demo.position),
         "final_error_m": float(((path[-1] - demo.position[-1]) ** 2).sum() ** 0.5),
+        "rmse_m_when_run_at": {
+            k: dmp.reproduction_rmse(system, rbf, demo.position, demo.dt, h)
+            for k, h in steps.items()
+        },
     }
     print(json.dumps(report, indent=1))
 
@@ -125,6 +136,13 @@ def main(argv: list[str] | None = None) -> None:
     fit_p.add_argument("--gripper-column", default=None, help="gripper column of an RTDE CSV")
     fit_p.add_argument(
         "--formulation", default="paper", choices=("paper", "unscaled", "pastor", "rotated")
+    )
+    fit_p.add_argument(
+        "--integrator",
+        default="rk4",
+        choices=("rk4", "euler"),
+        help="rk4: the continuous fit, runs at any step (default); euler: exact at the demo's "
+        "step only",
     )
     export_p = sub.add_parser("export", help="a run's learned trajectory as an RTDE-column CSV")
     export_p.add_argument("run", type=Path)

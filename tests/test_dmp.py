@@ -1,5 +1,7 @@
 """DMP integration and fitting: oracles, properties and reproduction bounds."""
 
+from pathlib import Path
+
 import chex
 import jax
 import jax.numpy as jnp
@@ -7,6 +9,7 @@ import numpy as np
 import pytest
 
 from hdmpjax import dmp
+from hdmpjax.demo.user import load_any
 from hdmpjax.dmp import fit, transformation
 from hdmpjax.rl.regression import fit_mlp
 
@@ -58,6 +61,7 @@ def test_scan_matches_numpy_loop(formulation):
         jnp.ones(3, bool),
         150,
         DT,
+        integrator="euler",
     )
     want = numpy_rollout(system.K, system.D, system.alpha, formulation, x0, g, 1.2, f_np, 150, DT)
     np.testing.assert_allclose(np.asarray(got), want, atol=2e-6)
@@ -77,9 +81,7 @@ def test_tau_two_is_time_stretched_tau_one():
     fn = lambda s: jnp.array([30.0, -20.0, 10.0]) * jnp.sin(6.0 * s)  # noqa: E731
     fast = dmp.rollout(system, fn, x0, g, 1.0, jnp.ones(3, bool), 1000, 0.001)
     slow = dmp.rollout(system, fn, x0, g, 2.0, jnp.ones(3, bool), 2000, 0.001)
-    np.testing.assert_allclose(
-        np.asarray(slow[::2]), np.asarray(fast), atol=5e-4
-    )  # O(dt) Euler gap
+    np.testing.assert_allclose(np.asarray(slow[::2]), np.asarray(fast), atol=1e-6)  # RK4
     assert float(jnp.max(jnp.abs(slow[500] - fast[500]))) > 1e-2  # not trivially equal
 
 
@@ -104,6 +106,68 @@ def test_forcing_is_taken_at_the_phase_of_the_integrated_step():
     assert ahead > 10 * max(exact, 1e-5)
 
 
+def test_rk4_matches_a_fine_ode_solution():
+    """RK4 at the demo's step against scipy's adaptive solver of eqs. 1-3 (rtol 1e-10)."""
+    from scipy.integrate import solve_ivp
+
+    system = dmp.DMPSystem()
+    x0, g, tau = np.array([0.0, 0.1, -0.2]), np.array([0.3, -0.1, 0.05]), 1.2
+    w = np.array([1.0, -2.0, 3.0])
+
+    def rhs(t, y):
+        x, v = y[:3], y[3:]
+        s = np.exp(-system.alpha * t / tau)
+        a = system.K * (g - x) - system.D * v + (g - x0) * w * np.sin(3.0 * s) * s
+        return np.concatenate([v, a]) / tau
+
+    t = np.arange(151) * DT
+    ref = solve_ivp(rhs, (0, t[-1]), np.r_[x0, 0, 0, 0], t_eval=t, rtol=1e-10, atol=1e-12)
+    fn = lambda s: jnp.asarray(w) * jnp.sin(3.0 * s) * s  # noqa: E731
+    got = dmp.rollout(system, fn, jnp.asarray(x0), jnp.asarray(g), tau, jnp.ones(3, bool), 150, DT)
+    np.testing.assert_allclose(np.asarray(got), ref.y[:3].T, atol=1e-6)
+
+
+DEMOS = sorted((Path(__file__).resolve().parents[1] / "experiments" / "demos").glob("*"))
+
+
+def _demo_positions(name: str) -> tuple[np.ndarray, float]:
+    if name == "detour":
+        return detour_demo(), DT
+    demo = load_any(next(p for p in DEMOS if p.name == name), None)
+    return np.asarray(demo.position), float(demo.dt)
+
+
+@pytest.mark.parametrize("step", ["own", "1ms", "2x"])
+@pytest.mark.parametrize("name", ["detour", *[p.name for p in DEMOS]])
+def test_rbf_fit_reproduces_each_demo_at_any_step_within_0_1mm(name, step):
+    """``fit_rbf``'s continuous fit integrated with RK4 at the demo's step, at 1 ms and at twice
+    the step (compared at the demo's samples; 100 RBFs for the 10.8 s pick-and-place demos,
+    50 for the rest; measured 0.002-0.054 mm)."""
+    system = dmp.DMPSystem()
+    pos, dt = _demo_positions(name)
+    basis = 100 if len(pos) > 1000 else 50
+    rbf = dmp.fit_rbf(system, jnp.asarray(pos), dt, num_basis=basis)
+    run_dt = {"own": dt, "1ms": 1e-3, "2x": 2 * dt}[step]
+    assert dmp.reproduction_rmse(system, rbf, pos, dt, run_dt) <= 1e-4
+
+
+def test_euler_fit_is_exact_at_its_own_step_only():
+    """The step-exact fit the RL experiments use: exact at the demo's step, 0.7 mm off at 1 ms."""
+    system = dmp.DMPSystem()
+    demo = detour_demo()
+    rbf = dmp.fit_rbf(system, jnp.asarray(demo), DT, num_basis=50, integrator="euler")
+    assert rbf.integrator == "euler"
+    assert dmp.reproduction_rmse(system, rbf, demo, DT, DT) < 1e-6
+    assert dmp.reproduction_rmse(system, rbf, demo, DT, 1e-3) > 3e-4
+
+
+def test_more_basis_functions_than_samples_is_refused():
+    with pytest.raises(ValueError, match="num_basis=300 exceeds the 201 forcing targets"):
+        dmp.fit_rbf(dmp.DMPSystem(), jnp.asarray(detour_demo()), DT, num_basis=300)
+    with pytest.raises(ValueError, match="unknown DMP integrator 'midpoint'"):
+        dmp.fit_rbf(dmp.DMPSystem(), jnp.asarray(detour_demo()), DT, integrator="midpoint")
+
+
 @pytest.mark.parametrize("formulation", transformation.FORMULATIONS)
 def test_rbf_fit_reproduces_detour_demo_within_1mm(formulation):
     system = dmp.DMPSystem(formulation=formulation)
@@ -120,7 +184,7 @@ def test_mlp_fit_reproduces_detour_demo_within_1mm():
     system = dmp.DMPSystem()
     demo = detour_demo()
     net, losses = jax.jit(lambda k: fit_mlp(k, system, demo, DT))(jax.random.PRNGKey(0))
-    ys = dmp.rollout_task(system, net.task, net.forcing, demo.shape[0] - 1, DT)
+    ys = dmp.rollout_task(system, net.task, net.forcing, demo.shape[0] - 1, DT, "euler")
     chex.assert_tree_all_finite((net.variables, losses))
     chex.assert_shape(ys, demo.shape)
     assert float(losses[-1]) < 1e-2 * float(losses[0])

@@ -8,14 +8,24 @@ from hdmpjax.dmp.fit import (
     fit_rbf_batch,
     forcing_target,
     phases,
+    reproduction_rmse,
     rmse,
     rollout_task,
     task_from_positions,
 )
-from hdmpjax.dmp.transformation import FORMULATIONS, DMPState, DMPSystem, rollout, step
+from hdmpjax.dmp.transformation import (
+    FORMULATIONS,
+    INTEGRATORS,
+    DMPState,
+    DMPSystem,
+    rk4_step,
+    rollout,
+    step,
+)
 
 __all__ = [
     "FORMULATIONS",
+    "INTEGRATORS",
     "DMPState",
     "DMPSystem",
     "DMPTask",
@@ -26,6 +36,8 @@ __all__ = [
     "forcing_target",
     "phase",
     "phases",
+    "reproduction_rmse",
+    "rk4_step",
     "rmse",
     "rollout",
     "rollout_task",

@@ -16,14 +16,21 @@ of that coordinate is multiplied by zero and a lift at equal heights vanishes. `
 per-dimension mask ``scaled`` (set by the fit) and uses a unit scale where the demonstration's
 amplitude ``|g - x0|`` was below ``min_amplitude``.
 
-Integration is semi-implicit (symplectic) Euler with the forcing term taken at the phase of the
-step being integrated, ``s_n``:
+Two integrators (``INTEGRATORS``):
 
-    v_{n+1} = v_n + dt / tau * (K (g - x_n) - D v_n + scale * f(s_n))
-    x_{n+1} = x_n + dt / tau * v_{n+1}
+* ``"euler"``: semi-implicit (symplectic) Euler with the forcing term taken at the phase of the
+  step being integrated, ``s_n``:
 
-``fit.forcing_target`` uses the matching finite differences, so a forcing term equal to the target
-reproduces the demonstration exactly (not to O(dt)).
+      v_{n+1} = v_n + dt / tau * (K (g - x_n) - D v_n + scale * f(s_n))
+      x_{n+1} = x_n + dt / tau * v_{n+1}
+
+  ``fit.forcing_target(..., integrator="euler")`` inverts exactly these finite differences, so a
+  forcing term equal to its target reproduces the demonstration exactly, but only at the step it
+  was fitted at (at another step the fit is off by O(dt): ~0.7 mm at 1 ms for a 125 Hz fit).
+  The RL experiments run at their control step and use this one.
+* ``"rk4"``: classical fourth-order Runge-Kutta of the continuous eqs. 1-3, the forcing term
+  evaluated at the exact phases ``s(t)``, ``s(t + dt/2)``, ``s(t + dt)``. With the continuous
+  targets of ``fit.forcing_target(..., integrator="rk4")`` one fit runs at any step.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ from hdmpjax.dmp import canonical
 
 Formulation = Literal["paper", "unscaled", "pastor", "rotated"]
 FORMULATIONS: tuple[str, ...] = ("paper", "unscaled", "pastor", "rotated")
+INTEGRATORS: tuple[str, ...] = ("euler", "rk4")
 
 
 @struct.dataclass
@@ -129,6 +137,35 @@ def step(
     return DMPState(x=x, v=v, s=s)
 
 
+def rk4_step(
+    system: DMPSystem,
+    x0: Array,
+    g: Array,
+    tau: Array | float,
+    scaled: Array,
+    state: DMPState,
+    forcing: Callable[[Array], Array],
+    dt: float,
+    reference: Array | None = None,
+) -> DMPState:
+    """One classical Runge-Kutta step of eqs. 1-2 (``d(x, v)/dt = (v, tau dv/dt) / tau``), the
+    forcing term ``forcing(s)`` taken at the stages' exact phases; the phase advances exactly."""
+    half = canonical.phase_step(state.s, 0.5 * dt, tau, system.alpha)
+    end = canonical.phase_step(state.s, dt, tau, system.alpha)
+
+    def slope(x: Array, v: Array, s: Array) -> tuple[Array, Array]:
+        at = DMPState(x=x, v=v, s=s)
+        return v / tau, acceleration(system, x0, g, scaled, at, forcing(s), reference) / tau
+
+    k1 = slope(state.x, state.v, state.s)
+    k2 = slope(state.x + 0.5 * dt * k1[0], state.v + 0.5 * dt * k1[1], half)
+    k3 = slope(state.x + 0.5 * dt * k2[0], state.v + 0.5 * dt * k2[1], half)
+    k4 = slope(state.x + dt * k3[0], state.v + dt * k3[1], end)
+    x = state.x + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+    v = state.v + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+    return DMPState(x=x, v=v, s=end)
+
+
 def rollout(
     system: DMPSystem,
     forcing: Callable[[Array], Array],
@@ -140,6 +177,7 @@ def rollout(
     dt: float,
     xd0: Array | None = None,
     reference: Array | None = None,
+    integrator: str = "rk4",
 ) -> Array:
     """Integrates one DMP for ``num_steps`` steps from rest (or from velocity ``xd0``).
 
@@ -151,6 +189,8 @@ def rollout(
       num_steps: static number of steps; dt: step in seconds.
       xd0: optional (D,) initial velocity dx/dt.
       reference: optional (D,) the demonstration's ``g - x0`` ("rotated" formulation).
+      integrator: one of ``INTEGRATORS``, the one the forcing term was fitted for
+        (``fit_rbf``'s default is ``"rk4"``; ``"euler"`` for ``step``-exact fits).
 
     Returns:
       (num_steps + 1, D) positions, the start included.
@@ -159,16 +199,24 @@ def rollout(
       AssertionError (``chex``): x0 is not (D,), g / scaled / xd0 / reference differ from its
         shape, or ``forcing`` returns a shape other than (D,) (which would broadcast silently).
     """
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"unknown DMP integrator {integrator!r}; choose from {INTEGRATORS}")
     xd0 = jnp.zeros_like(x0) if xd0 is None else xd0
     chex.assert_rank(x0, 1)
     given = [a for a in (reference,) if a is not None]
     chex.assert_equal_shape([x0, g, scaled, xd0, *given])
     init = DMPState(x=x0, v=tau * xd0, s=jnp.ones((), x0.dtype))
 
-    def body(state: DMPState, _) -> tuple[DMPState, Array]:
-        f = forcing(state.s)
+    def checked(s: Array) -> Array:
+        f = forcing(s)
         chex.assert_shape(f, x0.shape, custom_message="forcing(s) must return one value per dim")
-        nxt = step(system, x0, g, tau, scaled, state, f, dt, reference)
+        return f
+
+    def body(state: DMPState, _) -> tuple[DMPState, Array]:
+        if integrator == "rk4":
+            nxt = rk4_step(system, x0, g, tau, scaled, state, checked, dt, reference)
+        else:
+            nxt = step(system, x0, g, tau, scaled, state, checked(state.s), dt, reference)
         return nxt, nxt.x
 
     _, xs = jax.lax.scan(body, init, length=num_steps)
