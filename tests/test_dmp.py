@@ -161,6 +161,33 @@ def test_euler_fit_is_exact_at_its_own_step_only():
     assert dmp.reproduction_rmse(system, rbf, demo, DT, 1e-3) > 3e-4
 
 
+def _moved_bump(amplitude: float, delta: float, formulation: str = "paper"):
+    """(demo, path): a 1-D demo (a 5 cm bump over a net move of ``amplitude``) and its fit
+    rolled out to a goal ``delta`` further."""
+    u = np.linspace(0.0, 1.0, 201)
+    mj = 10 * u**3 - 15 * u**4 + 6 * u**5
+    demo = (amplitude * mj + 0.05 * np.sin(np.pi * mj))[:, None]
+    system = dmp.DMPSystem(formulation=formulation)
+    rbf = dmp.fit_rbf(system, jnp.asarray(demo), DT, num_basis=30)
+    moved = rbf.replace(task=rbf.task.replace(g=rbf.task.g + delta))
+    return demo[:, 0], np.asarray(moved.rollout(system, 200, DT))[:, 0]
+
+
+@pytest.mark.parametrize("delta", [0.05, -0.03])
+def test_amplitude_guard_has_no_cliff_at_the_threshold(delta):
+    """Around ``min_amplitude`` (1 cm) the moved DMP's path changes continuously with the
+    demo's amplitude A (the old hard switch jumped by 0.22 m between A = 0.99 and 1.01 cm for
+    delta = 5 cm); below 0.5 cm it is the ``unscaled`` DMP, from 1 cm on eq. 1 exactly."""
+    _, below = _moved_bump(0.0099, delta)
+    _, above = _moved_bump(0.0101, delta)
+    assert np.max(np.abs(below - above)) < 0.05 * np.max(np.abs(above))
+    np.testing.assert_allclose(
+        _moved_bump(0.004, delta)[1], _moved_bump(0.004, delta, "unscaled")[1], atol=1e-6
+    )
+    demo, path = _moved_bump(0.02, delta)  # eq. 1: the demo path scaled by (A + delta) / A
+    np.testing.assert_allclose(path, demo * (0.02 + delta) / 0.02, atol=1e-4)
+
+
 def test_more_basis_functions_than_samples_is_refused():
     with pytest.raises(ValueError, match="num_basis=300 exceeds the 201 forcing targets"):
         dmp.fit_rbf(dmp.DMPSystem(), jnp.asarray(detour_demo()), DT, num_basis=300)

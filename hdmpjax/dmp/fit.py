@@ -160,7 +160,7 @@ def fit_rbf(
             f"{positions.shape[0]}-sample demonstration: the weights would be underdetermined and "
             "oscillate between the samples; use fewer basis functions or a denser demonstration"
         )
-    task = task_from_positions(positions, dt)
+    task = task_from_positions(positions, dt, system.min_amplitude)
     target = forcing_target(system, task, positions, dt, integrator)
     basis = forcing.make_basis(num_basis, system.alpha)
     s = phases(system, task, target.shape[0], dt)

@@ -12,9 +12,15 @@ Also selectable:
 * ``"pastor"``    tau dv/dt = K (g - x) - D v - K (g - x0) s + K f(s)        (Pastor et al. 2009)
 
 The paper's ``(g - x0)`` scaling degenerates when a coordinate's goal equals its start: the shape
-of that coordinate is multiplied by zero and a lift at equal heights vanishes. ``DMPSystem`` keeps a
-per-dimension mask ``scaled`` (set by the fit) and uses a unit scale where the demonstration's
-amplitude ``|g - x0|`` was below ``min_amplitude``.
+of that coordinate is multiplied by zero and a lift at equal heights vanishes. The fit keeps a
+per-dimension mask ``scaled`` (``|A| >= min_amplitude`` with ``A`` the demonstration's
+``g - x0``) and uses a unit scale where it is False. A hard switch would be a cliff under a new
+goal (a change ``delta`` of ``g - x0`` multiplies the shape by ``1 + delta / A`` just above the
+threshold, by 1 just below), so when the demonstration's span ``A`` is known (``reference``) the
+shape's factor blends smoothly: ``1 + w(|A|) delta / A``, with ``w`` a smoothstep from 0 at
+``min_amplitude / 2`` to 1 at ``min_amplitude``. Above the threshold this is eq. 1 exactly, below
+half of it the unit scale; the factor is continuous in ``A`` and bounded by
+``1 + |delta| / min_amplitude``. At the demonstrated goal (``delta = 0``) nothing changes.
 
 Two integrators (``INTEGRATORS``):
 
@@ -63,6 +69,9 @@ class DMPSystem:
     """Canonical decay of eq. 3 (phase 0.01 at ``t = tau``)."""
     formulation: str = struct.field(pytree_node=False, default="paper")
     """One of ``FORMULATIONS``."""
+    min_amplitude: float = 0.01
+    """[m] ``|g - x0|`` of the demonstration at which ``paper`` scaling is fully on (module
+    docstring); ``fit.task_from_positions`` sets the ``scaled`` mask with the same value."""
 
 
 @struct.dataclass
@@ -74,10 +83,24 @@ class DMPState:
     s: Array  # () phase, 1 -> 0
 
 
-def forcing_scale(system: DMPSystem, x0: Array, g: Array, scaled: Array) -> Array:
-    """Multiplier of ``f`` in eq. 1 for each dimension (``g - x0``, or 1 where not ``scaled``)."""
+def _blend(amplitude: Array, threshold: float) -> Array:
+    """Smoothstep of ``|A|`` from 0 at ``threshold / 2`` to 1 at ``threshold``."""
+    u = jnp.clip(2.0 * jnp.abs(amplitude) / threshold - 1.0, 0.0, 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+def forcing_scale(
+    system: DMPSystem, x0: Array, g: Array, scaled: Array, reference: Array | None = None
+) -> Array:
+    """Multiplier of ``f`` in eq. 1 for each dimension: ``g - x0``, or where not ``scaled`` 1
+    (without ``reference``) or the smooth blend of the module docstring (with the
+    demonstration's span ``reference``)."""
     if system.formulation == "paper":
-        return jnp.where(scaled, g - x0, 1.0)
+        if reference is None:
+            return jnp.where(scaled, g - x0, 1.0)
+        span = jnp.where(jnp.abs(reference) > 0.25 * system.min_amplitude, reference, 1.0)
+        factor = 1.0 + _blend(reference, system.min_amplitude) * (g - x0 - reference) / span
+        return jnp.where(scaled, g - x0, factor)
     if system.formulation in ("unscaled", "rotated"):
         return jnp.ones_like(x0)
     if system.formulation == "pastor":
@@ -110,13 +133,14 @@ def acceleration(
     reference: Array | None = None,
 ) -> Array:
     """Right-hand side of eq. 1, ``tau * dv/dt``; ``reference`` is the demonstration's
-    ``g - x0`` ("rotated" only; without it that formulation is "unscaled")."""
+    ``g - x0`` ("rotated": the span map, without it that formulation is "unscaled"; "paper": the
+    smooth amplitude blend)."""
     spring = system.K * (g - state.x) - system.D * state.v
     extra = -system.K * (g - x0) * state.s if system.formulation == "pastor" else 0.0
     if system.formulation == "rotated" and reference is not None:
         moves = jnp.any(scaled[:3])
         f = f.at[:3].set(span_map(reference[:3], (g - x0)[:3], moves) @ f[:3])
-    return spring + extra + forcing_scale(system, x0, g, scaled) * f
+    return spring + extra + forcing_scale(system, x0, g, scaled, reference) * f
 
 
 def step(

@@ -45,7 +45,9 @@ class DMPConfig:
     """Dimensions whose |g - x0| is below this [m] take a unit forcing scale."""
 
     def system(self) -> DMPSystem:
-        return DMPSystem(K=self.K, D=self.D, formulation=self.formulation)
+        return DMPSystem(
+            K=self.K, D=self.D, formulation=self.formulation, min_amplitude=self.min_amplitude
+        )
 
 
 @dataclasses.dataclass(frozen=True)
