@@ -180,6 +180,11 @@ def main() -> None:
         help="also time the whole UR3 training iteration, fused vs a Python loop (bench_train.py)",
     )
     parser.add_argument("--skip-dmp", action="store_true")
+    parser.add_argument(
+        "--peers",
+        action="store_true",
+        help="also movement_primitives and pydmps on the same demo (bench_peers.py)",
+    )
     args = parser.parse_args()
     env = environment()
     print(json.dumps(env), flush=True)
@@ -190,8 +195,12 @@ def main() -> None:
         for row in rows[1:]:
             if "rollouts_per_s" in row:  # the fit rows have fits_per_s
                 row["speedup_vs_numpy"] = row["rollouts_per_s"] / ref
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    if args.peers:
+        from bench_peers import bench_peers
+
+        rows += bench_peers()
     if args.train_batches:
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
         from bench_train import bench_training
 
         rows += bench_training(args.train_batches)
