@@ -20,7 +20,8 @@ Integration, Ude's exponential map with a semi-implicit Euler step (forcing at `
     eta_{n+1} = eta_n + dt / tau * (K * 2 log(g * conj(q_n)) - D * eta_n + f(s_n))
     q_{n+1}   = exp(dt / (2 tau) * eta_{n+1}) * q_n
 
-which keeps ``|q| = 1`` up to rounding (the exponential of a 3-vector is a unit quaternion).
+The exponential of a 3-vector is a unit quaternion, so ``|q|`` drifts by rounding only (float32:
+9e-6 after 20000 steps turning 300 rad); the rollout renormalises ``q`` every step to stop it.
 The fit inverts exactly these differences, as ``fit.forcing_target(..., integrator="euler")``
 does for positions: ``omega_{n+1} = 2 log(q_{n+1} * conj(q_n)) / dt`` (the rotation that takes
 ``q_n`` to ``q_{n+1}``; ``omega_0 = 0``, from rest) and
@@ -28,9 +29,11 @@ does for positions: ``omega_{n+1} = 2 log(q_{n+1} * conj(q_n)) / dt`` (the rotat
     f_n = tau^2 (omega_{n+1} - omega_n) / dt - K * 2 log(g * conj(q_n)) + D * tau * omega_n,
 
 so a forcing term equal to its targets reproduces the demo exactly at its step. This pair was
-chosen over central-difference targets with the same integrator because it reproduces the demo
-best at the demo's own step (the central pair is O(dt) off there); like the positions' Euler fit
-it is exact at the fitted step only and O(dt) off at another.
+chosen over central-difference targets with the same integrator as the one that reproduces a
+demo best at its own step (50 RBFs, float32: a 125 Hz synthetic turn 5e-7 rad RMSE against
+2.3e-3; the UR3 pick-and-place demos 3.8e-5 / 2.5e-4 against 1.1e-3 / 1.0e-3, there the RBFs'
+limit). Like the positions' Euler fit it is exact at the fitted step only: run at 1 ms or at
+twice the step it is O(dt) off (1.0-2.3 mrad RMSE on the same demos).
 """
 
 from __future__ import annotations
@@ -45,6 +48,9 @@ from jax import Array
 
 from hdmpjax.dmp import canonical, forcing
 from hdmpjax.dmp.transformation import DMPSystem
+
+DEFAULT_SYSTEM = DMPSystem()
+"""The default constants (``K = 100``, ``D = 20``, ``alpha = -ln 0.01``)."""
 
 
 def quat_mul(p: Array, q: Array) -> Array:
@@ -108,7 +114,7 @@ class QuatDMP:
     tau: Array  # () duration in seconds
     basis: forcing.RBFBasis
     weights: Array  # (3, N)
-    system: DMPSystem = DMPSystem()
+    system: DMPSystem = DEFAULT_SYSTEM
     """``K``, ``D`` and ``alpha`` (the formulation is ignored: always unscaled)."""
 
     def forcing(self, s: Array) -> Array:
@@ -121,15 +127,16 @@ class QuatDMP:
         chex.assert_shape([self.q0, self.g], (4,))
         chex.assert_rank(self.weights, 2)
         chex.assert_axis_dimension(self.weights, 0, 3)
-        sys, tau = self.system, self.tau
+        system, tau = self.system, self.tau
         g = self.g / jnp.linalg.norm(self.g)
 
         def body(carry, _):
             q, eta, s = carry
             error = 2.0 * quat_log(quat_mul(g, quat_conj(q)))
-            eta = eta + dt / tau * (sys.K * error - sys.D * eta + self.forcing(s))
+            eta = eta + dt / tau * (system.K * error - system.D * eta + self.forcing(s))
             q = quat_mul(quat_exp(0.5 * dt / tau * eta), q)
-            return (q, eta, canonical.phase_step(s, dt, tau, sys.alpha)), q
+            q = q / jnp.linalg.norm(q)  # rounding drift only
+            return (q, eta, canonical.phase_step(s, dt, tau, system.alpha)), q
 
         init = (self.q0, jnp.zeros(3, self.q0.dtype), jnp.ones((), self.q0.dtype))
         _, qs = jax.lax.scan(body, init, length=num_steps)
@@ -152,7 +159,7 @@ def fit_quaternion_dmp(
     dt: float,
     num_basis: int = 50,
     ridge: float = 1e-8,
-    system: DMPSystem = DMPSystem(),
+    system: DMPSystem = DEFAULT_SYSTEM,
 ) -> QuatDMP:
     """Ridge least-squares RBF weights (as ``fit.fit_rbf``) of a (T, 4) demo of unit
     quaternions sampled every ``dt``, made sign-continuous first; ``q0 = q(0)``, ``g = q(T)``,
