@@ -146,6 +146,30 @@ def test_overwritten_checkpoint_bytes_fall_back_a_step_and_resume_identically(tm
     assert_same_run(full, broken)
 
 
+def test_resume_with_more_iterations_extends_a_finished_run(tmp_path, full):
+    """``--resume RUN --set train.iterations=6`` trains a finished 4-iteration run on from its
+    last checkpoint (no pre-training) and records the new budget; fewer iterations are refused."""
+    run = tmp_path / "run"
+    shutil.copytree(full, run)
+    done = train("--resume", str(run), "--set", "train.iterations=6")
+    assert "train.iterations: 4 -> 6" in done.stdout
+    assert "[hrl] pre-trained state restored" in done.stdout
+    rows = list(csv.DictReader((run / "metrics.csv").open()))
+    for agent in ("hrl", "flat"):
+        its = sorted({int(r["iteration"]) for r in rows if r["agent"] == agent})
+        assert its == list(range(6)), agent
+        assert (run / "checkpoints" / agent / "6").is_dir()
+    full_rows = list(csv.DictReader((full / "metrics.csv").open()))
+    kept = [r for r in rows if int(r["iteration"]) < 4]
+    assert sorted(map(str, kept)) == sorted(map(str, full_rows))  # the first 4 untouched
+    assert json.loads((run / "config.json").read_text())["train"]["iterations"] == 6
+    again = train("--resume", str(run))  # the recorded budget is the new one
+    assert "[hrl] already trained (6 iterations)" in again.stdout
+    with pytest.raises(subprocess.CalledProcessError) as err:
+        train("--resume", str(run), "--set", "train.iterations=2")
+    assert "a resume may extend a run, not shorten it" in err.value.stderr
+
+
 def test_resume_refuses_a_run_with_another_config(tmp_path):
     run = tmp_path / "run"
     run.mkdir()

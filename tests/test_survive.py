@@ -213,9 +213,7 @@ def test_resume_with_set_is_refused_naming_the_keys(tmp_path):
     run.mkdir()
     (run / "run.json").write_text(json.dumps({"experiment": "viapoint", "overrides": []}))
     before = snapshot(run)
-    with pytest.raises(
-        SystemExit, match=r"would change seeds: 5 -> 2; train\.iterations: 150 -> 7"
-    ):
+    with pytest.raises(SystemExit, match=r"would change seeds: 5 -> 2 \(start a new --out"):
         cli.main(["train", "--resume", str(run), "--set", "train.iterations=7", "--set", "seeds=2"])
     assert snapshot(run) == before
 

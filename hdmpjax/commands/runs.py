@@ -64,6 +64,20 @@ def read_record(run: Path) -> dict:
     return json.loads(record.read_text())
 
 
+def extend_run(run: Path, cfg, extended, extra: list[str]) -> list[str]:
+    """Records a resume's budget change in ``run`` (``config.json`` and ``run.json``'s
+    overrides, atomically; the caller holds the run's lock); returns the changes."""
+    from hdmpjax.overrides import to_dict
+    from hdmpjax.training import rundir
+
+    before, after = (json.loads(json.dumps(to_dict(c))) for c in (cfg, extended))
+    record = read_record(run)
+    record["overrides"] = [*record["overrides"], *extra]
+    rundir.write_json(Path(run) / "config.json", after)
+    rundir.write_json(Path(run) / "run.json", record, indent=None)
+    return rundir.config_differences(before, after)
+
+
 def load_run(run: Path):
     """``(experiment, cfg, demo)`` of the run directory ``run``: the registry entry, the config
     (overrides applied, task sized to the run's demo) and the demo in the runner's form (None:

@@ -54,8 +54,7 @@ def main(argv: list[str] | None = None) -> None:
             if args.exp or args.demo:
                 sys.exit("error: --resume RUN takes the run's own experiment and demo")
             experiment, cfg, demo = runs.load_run(args.resume)
-            if args.overrides:
-                _refuse_changes(args.resume, cfg, args.overrides)
+            extended = _extension(args.resume, cfg, args.overrides) if args.overrides else None
             out, record, resume = args.resume, None, True
         else:
             if args.exp is None:
@@ -76,6 +75,10 @@ def main(argv: list[str] | None = None) -> None:
         runner.prepare_run_dir(cfg, out, resume, record)  # the gate: nothing written before it
         if record and "demo" in record:
             runs.copy_demo(args.demo, out, record["demo"])
+        if resume and extended is not None:  # under the lock: config.json and run.json updated
+            changes = runs.extend_run(out, cfg, extended, args.overrides)
+            print(f"resuming {out} with {'; '.join(changes)}", flush=True)
+            cfg = extended
     except registry.UnknownExperiment as err:
         sys.exit(f"error: {err}")
     except (ConfigError, DemoError, runs.RunError, rundir.RunDirError, UnreachableGoal) as err:
@@ -103,8 +106,15 @@ def main(argv: list[str] | None = None) -> None:
         print(tiny_note(experiment, done=True))
 
 
-def _refuse_changes(run: Path, cfg, extra: list[str]) -> None:
-    """Exits when ``--set`` on a resume would change the run's config (a no-op is allowed)."""
+SAFE_ON_RESUME = ("train.iterations", "train.time_limit_s")
+"""Keys ``--resume RUN --set`` may change: the budget. More iterations extend a run (its
+exploration noise then anneals over the new ``train.iterations``, so the result is not that of a
+run started with the longer budget); fewer than it has trained are refused."""
+
+
+def _extension(run: Path, cfg, extra: list[str]):
+    """The config of ``run`` with ``--set extra`` applied, when only ``SAFE_ON_RESUME`` keys change
+    (None when nothing changes); exits naming the keys otherwise."""
     from hdmpjax.overrides import apply_overrides, to_dict
     from hdmpjax.training import rundir
 
@@ -112,11 +122,20 @@ def _refuse_changes(run: Path, cfg, extra: list[str]) -> None:
     diff = rundir.config_differences(
         json.loads(json.dumps(to_dict(cfg))), json.loads(json.dumps(to_dict(changed)))
     )
-    if diff:
+    unsafe = [d for d in diff if d.split(":")[0] not in SAFE_ON_RESUME]
+    if unsafe:
         sys.exit(
             f"error: cannot resume {run} with --set: a resumed run keeps the config it was "
-            f"started with, and this would change {'; '.join(diff)} (start a new --out)"
+            f"started with, and this would change {'; '.join(unsafe)} (start a new --out; "
+            f"a resume may change only {', '.join(SAFE_ON_RESUME)})"
         )
+    if changed.train.total_iterations < cfg.train.total_iterations:
+        sys.exit(
+            f"error: cannot resume {run} with train.iterations={changed.train.iterations}: "
+            f"it was started with {cfg.train.iterations} (a resume may extend a run, not "
+            "shorten it)"
+        )
+    return changed if diff else None
 
 
 def tiny_note(experiment: registry.Experiment, done: bool) -> str:

@@ -13,6 +13,7 @@ from hdmpjax.dmp.fit import (
     rollout_task,
     task_from_positions,
 )
+from hdmpjax.dmp.quaternion import QuatDMP, fit_quaternion_dmp
 from hdmpjax.dmp.transformation import (
     FORMULATIONS,
     INTEGRATORS,
@@ -29,9 +30,11 @@ __all__ = [
     "DMPState",
     "DMPSystem",
     "DMPTask",
+    "QuatDMP",
     "RBFDMP",
     "alpha_for_final_phase",
     "fit_rbf",
+    "fit_quaternion_dmp",
     "fit_rbf_batch",
     "forcing_target",
     "phase",
