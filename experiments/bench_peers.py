@@ -107,12 +107,14 @@ def hdmpjax_rows(demo: np.ndarray, batch: int = 1024) -> list[dict]:
     return rows
 
 
-def bench_peers() -> list[dict]:
-    """One row per (library, step[, batch]): rollouts/s and the reproduction error."""
+def bench_peers(batch: int = 1024) -> list[dict]:
+    """One row per (library, step[, batch]): rollouts/s and the reproduction error; hdmpjax
+    also batched (``batch`` rollouts in one call)."""
     demo = detour()
     rows = []
     for library, fn in (("movement_primitives 0.9.1", movement_primitives_rows),
-                        ("pydmps 0.2", pydmps_rows), ("hdmpjax", hdmpjax_rows)):  # fmt: skip
+                        ("pydmps 0.2", pydmps_rows),
+                        ("hdmpjax", lambda d: hdmpjax_rows(d, batch))):  # fmt: skip
         try:
             measured = fn(demo)
         except ImportError as err:

@@ -199,7 +199,7 @@ def main() -> None:
     if args.peers:
         from bench_peers import bench_peers
 
-        rows += bench_peers()
+        rows += bench_peers(max(args.batches))
     if args.train_batches:
         from bench_train import bench_training
 

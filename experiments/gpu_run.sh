@@ -65,8 +65,8 @@ run_part() {
     physics) timeout ${PHYS_LIMIT:-200} python3 experiments/bench_physics.py --out "$OUT/bench_physics_gpu.json" \
       --batches ${PHYS_BATCHES:-1024 4096 16384} --nstep 100 --nctrl 25 --repeats ${PHYS_REPEATS:-3} --c-batch 1024 --threads 16 ${PHYS_ARGS:-} \
       > "$OUT/physics.log" 2>&1 ;;
-    dmp) timeout 120 python3 experiments/benchmark.py --out "$OUT/bench_dmp_gpu.json" \
-      --batches 1 64 1024 16384 > "$OUT/dmp.log" 2>&1 ;;
+    dmp) timeout 180 python3 experiments/benchmark.py --out "$OUT/bench_dmp_gpu.json" \
+      --batches 1 64 1024 16384 65536 --peers > "$OUT/dmp.log" 2>&1 ;;
     improve) train improve "$IMPROVE_TIME" "$REACH_MARGIN" $IMPROVE_SET ;;
     generalize) train generalize "$GEN_TIME" "$REACH_MARGIN" $GEN_SET ;;
     pickplace|pickplace_case2) train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET ;;
