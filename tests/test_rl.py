@@ -170,3 +170,23 @@ def test_return_to_go_discounts_the_later_options():
     r = jnp.asarray([1.0, 2.0, -4.0])
     g = np.asarray(return_to_go(r, 0.5))
     np.testing.assert_allclose(g, [1.0 + 0.5 * (2.0 + 0.5 * -4.0), 2.0 + 0.5 * -4.0, -4.0])
+
+
+def test_option_prior_scale_gives_each_options_meta_observation_its_factor():
+    """The meta actor sees the phase at each option's start; ``hierarchy.option_prior`` turns it
+    into that option's factor of the proximal weight (and a wrong count is named)."""
+    import dataclasses
+
+    import jax.numpy as jnp
+
+    from hdmpjax.rl.hierarchical import HierarchyConfig
+    from hdmpjax.training.builder import option_prior_scale
+
+    hcfg = HierarchyConfig(segment_ends=(100, 250, 400), option_prior=(20.0, 1.0, 5.0))
+    alpha = 4.6
+    scale = option_prior_scale(hcfg, alpha)
+    phases = jnp.exp(-alpha * jnp.array([0.0, 100.0, 250.0]) / 400.0)[:, None]
+    np.testing.assert_array_equal(np.asarray(scale(phases)), [20.0, 1.0, 5.0])
+    assert option_prior_scale(dataclasses.replace(hcfg, option_prior=()), alpha) is None
+    with pytest.raises(ValueError, match="option_prior has 2 factors for 3 options"):
+        option_prior_scale(dataclasses.replace(hcfg, option_prior=(1.0, 2.0)), alpha)

@@ -17,6 +17,7 @@ sub-controllers are two instances of this one learner (``hierarchical.py``).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
@@ -116,6 +117,9 @@ class DDPG(NamedTuple):
     """Optional lower bound of the actions (e.g. the workspace of a goal); None: unbounded."""
     high: Array | None = None
     """Optional upper bound of the actions."""
+    prior_scale: Callable[[Array], Array] | None = None
+    """Optional per-sample factor of ``prior_weight`` from the actor's observations,
+    ``(batch, obs) -> (batch,)`` (None: 1); the meta learner's per-option proximal weights."""
 
     def bound(self, action: Array) -> Array:
         """``action`` clipped to ``[low, high]`` (unchanged when the learner is unbounded)."""
@@ -204,8 +208,10 @@ class DDPG(NamedTuple):
             q = jnp.mean(q_batch)
             if cfg.normalize_q:
                 q = q / jax.lax.stop_gradient(jnp.mean(jnp.abs(q_batch)) + 1e-6)
-            proximal = jnp.mean(jnp.sum(((raw - prior) / out_std) ** 2, axis=-1))
-            return -q + cfg.prior_weight * proximal
+            per_sample = jnp.sum(((raw - prior) / out_std) ** 2, axis=-1)
+            if self.prior_scale is not None:
+                per_sample = per_sample * self.prior_scale(batch.actor_obs)
+            return -q + cfg.prior_weight * jnp.mean(per_sample)
 
         a_loss, a_grads = jax.value_and_grad(actor_loss)(state.actor["params"])
         a_updates, a_opt = actor_opt.update(a_grads, state.actor_opt, state.actor["params"])

@@ -69,6 +69,10 @@ class HierarchyConfig:
     """Factors of ``meta_noise`` per option (empty: 1 for every option). Pick-and-place explores
     its two via-points ("lifted", "before the shelf"), which eq. 7 does not tie to a point,
     wider than the grasp, release and destination goals, which it does (10 per cm)."""
+    option_prior: tuple[float, ...] = ()
+    """Factors of the meta learner's ``prior_weight`` per option (empty: 1 for every option):
+    the proximal term then holds the goals that eq. 7 ties to points and lets the via-points
+    move (``DDPG.prior_scale``, built by ``training.builder``)."""
     split_exploration: bool = False
     """True: half of each iteration's exploring episodes explore the meta level only (the goal of
     one option, taking the options in turn, with the sub-controller greedy) and only they feed

@@ -98,6 +98,7 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
             cfg.meta,
             low=jnp.asarray(demo.min(axis=0) - cfg.goal_margin, jnp.float32),
             high=jnp.asarray(demo.max(axis=0) + cfg.goal_margin, jnp.float32),
+            prior_scale=option_prior_scale(hcfg, system.alpha),
         ),
         system=system,
         config=hcfg,
@@ -109,6 +110,29 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
         plant=plant,
     )
     return agent, targets
+
+
+def option_prior_scale(hcfg: HierarchyConfig, alpha: float):
+    """``obs -> factor``: ``hcfg.option_prior[k]`` for the meta observations of option ``k``
+    (the meta actor sees the phase ``s_k = exp(-alpha t_k / T)`` at the option's start, so the
+    option is the nearest start phase); None where no factors are set."""
+    if not hcfg.option_prior or not hcfg.hierarchical:
+        return None
+    ends = np.asarray(hcfg.segment_ends)
+    if len(hcfg.option_prior) != len(ends):
+        raise ValueError(
+            f"hierarchy.option_prior has {len(hcfg.option_prior)} factors for {len(ends)} options"
+        )
+    starts = np.concatenate([[0], ends[:-1]])
+    phases = jnp.asarray(np.exp(-alpha * starts / ends[-1]), jnp.float32)
+    factors = jnp.asarray(hcfg.option_prior, jnp.float32)
+
+    def scale(obs):
+        lead = (1,) * (obs.ndim - 1)
+        option = jnp.argmin(jnp.abs(obs[..., :1] - phases.reshape(*lead, -1)), axis=-1)
+        return factors[option]
+
+    return scale
 
 
 class Run(NamedTuple):
