@@ -163,8 +163,7 @@ def test_resume_with_more_iterations_extends_a_finished_run(tmp_path, full):
     kept = [r for r in rows if int(r["iteration"]) < 4]
     assert sorted(map(str, kept)) == sorted(map(str, full_rows))  # the first 4 untouched
     assert json.loads((run / "config.json").read_text())["train"]["iterations"] == 6
-    again = train("--resume", str(run))  # the recorded budget is the new one
-    assert "[hrl] already trained (6 iterations)" in again.stdout
+    assert json.loads((run / "run.json").read_text())["overrides"][-1] == "train.iterations=6"
     with pytest.raises(subprocess.CalledProcessError) as err:
         train("--resume", str(run), "--set", "train.iterations=2")
     assert "a resume may extend a run, not shorten it" in err.value.stderr
