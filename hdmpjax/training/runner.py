@@ -50,9 +50,12 @@ def prepare_run_dir(cfg, out: Path, resume: bool, record: dict | None = None) ->
 
 
 def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bool, shown):
-    """The host loop of one agent: compiled chunks, CSV rows, a checkpoint after every chunk.
+    """The host loop of one agent: pre-training (its state checkpointed in
+    ``checkpoints/<name>_pretrained``), compiled chunks, CSV rows, a checkpoint after every chunk
+    ranked by its greedy return (``checkpoint.Checkpoints``: the last N and the best are kept).
 
-    With ``resume`` the latest complete checkpoint is restored and the rows logged after it are
+    With ``resume`` the pre-trained state and the latest complete checkpoint are restored (no
+    pre-training; no compile for an agent already done) and the rows logged after it are
     dropped, so a run killed at any point continues bit-identically (the PRNG key is carried).
     SIGTERM / SIGINT finish the chunk in flight, checkpoint it and raise ``Interrupted``.
     """
