@@ -60,9 +60,16 @@ class Experiment:
     config_kwargs: tuple[tuple[str, Any], ...] = ()
     evaluate: bool = False
     """``hdmpjax eval`` restores its checkpoint and runs new episodes (pick-and-place)."""
+    check: str = ""
+    """``module:function(cfg)`` raising ``ValueError`` that names the keys of a config the
+    runner cannot run, called before the run directory is touched ('' : none)."""
 
     def make_config(self):
         return resolve(self.config)(**dict(self.config_kwargs))
+
+    def check_config(self, cfg) -> None:
+        if self.check:
+            resolve(self.check)(cfg)
 
     def run(self, cfg, out, resume: bool = False, demo=None) -> dict:
         return resolve(self.runner)(cfg, out, resume=resume, demo=demo)
@@ -114,6 +121,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             f"{_PP}:run_pickplace",
             "hdmpjax.commands.plot_pickplace:plot_pickplace",
             demo="hdmpjax.demo.user:pickplace_demo",
+            check=f"{_PP}:check_budget",
             cpu_preset=TINY_PICKPLACE,
             evaluate=True,
         ),
@@ -124,6 +132,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             f"{_PP}:run_pickplace",
             "hdmpjax.commands.plot_pickplace:plot_pickplace",
             demo="hdmpjax.demo.user:pickplace_demo",
+            check=f"{_PP}:check_budget",
             cpu_preset=TINY_PICKPLACE,
             config_kwargs=(("case", 2),),
             evaluate=True,

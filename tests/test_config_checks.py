@@ -27,3 +27,15 @@ def test_generalize_to_an_unreachable_target_fails_before_writing_anything(tmp_p
     with pytest.raises(UnreachableGoal, match="goal P2 at"):
         run_generalize(cfg, out)
     assert not out.exists()
+
+
+def test_a_sub_buffer_too_small_for_one_iteration_is_named_before_writing_anything(tmp_path):
+    from hdmpjax import cli
+
+    out = tmp_path / "run"
+    sets = ["physics=False", "train.num_envs=4", "train.sub_buffer=4000"]
+    args = [a for s in sets for a in ("--set", s)]
+    with pytest.raises(SystemExit) as err:
+        cli.main(["train", "pickplace", *args, "--out", str(out)])
+    assert str(err.value.code).startswith("error: train.sub_buffer=4000 cannot take one iteration")
+    assert not out.exists()

@@ -72,6 +72,7 @@ def main(argv: list[str] | None = None) -> None:
                 record["demo"] = runs.demo_record(args.demo, args.gripper_column)
             out = args.out or Path("runs") / f"{experiment.name}-{time.strftime('%Y%m%d-%H%M%S')}"
             resume = False
+        experiment.check_config(cfg)
         runner.prepare_run_dir(cfg, out, resume, record)  # the gate: nothing written before it
         if record and "demo" in record:
             runs.copy_demo(args.demo, out, record["demo"])

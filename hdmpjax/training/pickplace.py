@@ -150,14 +150,20 @@ class PickPlaceRun(NamedTuple):
     metrics_fn: Callable
 
 
-def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray) -> PickPlaceRun:
-    """The agent and its compiled ``init``, ``chunk`` and ``evaluate`` (``make_run``)."""
+def check_budget(cfg: PickPlaceConfig) -> None:
+    """``ValueError`` naming the keys when the sub-controller's buffer cannot hold one
+    iteration's transitions (checked before the run directory is touched)."""
     per_iteration = cfg.train.num_envs * cfg.task.num_steps
     if per_iteration > cfg.train.sub_buffer:
         raise ValueError(
             f"train.sub_buffer={cfg.train.sub_buffer} cannot take one iteration's "
             f"{per_iteration} transitions (train.num_envs x task.num_steps); raise it"
         )
+
+
+def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray) -> PickPlaceRun:
+    """The agent and its compiled ``init``, ``chunk`` and ``evaluate`` (``make_run``)."""
+    check_budget(cfg)
     plant = UR3PosePlant(UR3PickPlace(env_config(cfg))) if cfg.physics else None
     points = cfg.task.points(demo)
     unmeasured = {"on_shelf": jnp.nan, "finger_closure": jnp.zeros(()), "nonfinite": False}
@@ -177,6 +183,7 @@ def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray) -> PickPlaceRun:
 def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=None) -> dict:
     """Pre-trains on the demo (``demo``, a (T + 1, 7) array, or the generated one), trains,
     evaluates the greedy policy; writes the run directory."""
+    check_budget(cfg)
     prepare_run_dir(cfg, out, resume)
     demo = demonstration(cfg) if demo is None else np.asarray(demo)
     start = time.time()
