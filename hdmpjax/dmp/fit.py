@@ -164,7 +164,7 @@ def fit_rbf(
     target = forcing_target(system, task, positions, dt, integrator)
     basis = forcing.make_basis(num_basis, system.alpha)
     s = phases(system, task, target.shape[0], dt)
-    phi = jax.vmap(lambda si: forcing.features(basis, si))(s)  # (T - 1, N)
+    phi = jax.vmap(lambda si: forcing.features(basis, si))(s)  # (targets, N)
     gram = phi.T @ phi + ridge * jnp.eye(num_basis)
     weights = jnp.linalg.solve(gram, phi.T @ target).T
     return RBFDMP(task=task, basis=basis, weights=weights, integrator=integrator)
