@@ -1,0 +1,45 @@
+"""A new run directory that starts from another run's pre-trained state, for learner studies.
+
+``python experiments/studies/fork_pretrained.py RUN NEW key=value [key=value ...]`` then
+``hdmpjax train --resume NEW``: NEW gets RUN's experiment, overrides and demo plus the given
+ones, and a copy of each agent's ``checkpoints/<agent>_pretrained``; the resume restores it and
+trains with the new config. Valid only for keys that neither pre-training nor the critics'
+initialisation read (learning rates, update counts and batch sizes, prior weights, the actor
+delay): the state is then the one NEW's own pre-training would give, at none of its cost (11 of
+the 14 minutes of a CPU pick-and-place study run). The shapes are checked by the restore.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from hdmpjax import registry
+from hdmpjax.overrides import to_dict
+
+
+def fork(run: Path, new: Path, extra: list[str]) -> None:
+    record = json.loads((run / "run.json").read_text())
+    record["overrides"] = [*record["overrides"], *extra]
+    _, cfg = registry.load(record["experiment"], record["overrides"])  # unknown keys named
+    if new.exists():
+        sys.exit(f"error: {new} exists")
+    pretrained = sorted((run / "checkpoints").glob("*_pretrained"))
+    if not pretrained:
+        sys.exit(f"error: {run} has no pre-trained state (checkpoints/<agent>_pretrained)")
+    (new / "checkpoints").mkdir(parents=True)
+    for folder in pretrained:
+        shutil.copytree(folder, new / "checkpoints" / folder.name)
+    if record.get("demo"):  # a --demo run's copy of its demo (checked by hash on resume)
+        shutil.copy2(run / record["demo"]["file"], new / record["demo"]["file"])
+    (new / "run.json").write_text(json.dumps(record))
+    (new / "config.json").write_text(json.dumps(to_dict(cfg), indent=2))
+    print(f"{new}: {', '.join(p.name for p in pretrained)}; now hdmpjax train --resume {new}")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 3:
+        sys.exit(__doc__.split("\n\n")[1])
+    fork(Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3:])
