@@ -131,6 +131,17 @@ def test_checkpoint_of_another_structure_or_all_truncated_is_named(tmp_path):
         checkpoint.restore(tmp_path / "ck", tree)
 
 
+def test_checkpoint_of_other_shapes_is_named_and_kept(tmp_path):
+    """Same structure, other shapes (another config's buffers): orbax would hand back the saved
+    arrays; restore names the leaf and neither falls back nor sets the step aside."""
+    checkpoint.save(tmp_path / "ck", 1, {"a": np.zeros(3), "b": np.zeros(2)})
+    with pytest.raises(
+        checkpoint.ShapeMismatch, match=r"\['a'\] is float64\[3\] there and float64\[5\]"
+    ):
+        checkpoint.restored_step(tmp_path / "ck", {"a": np.zeros(5), "b": np.zeros(2)})
+    assert (tmp_path / "ck" / "1").is_dir()
+
+
 def test_missing_checkpoint_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         checkpoint.restore(tmp_path / "nothing", {"a": np.zeros(2)})

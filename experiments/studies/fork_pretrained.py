@@ -5,8 +5,11 @@
 ones, and a copy of each agent's ``checkpoints/<agent>_pretrained``; the resume restores it and
 trains with the new config. Valid only for keys that neither pre-training nor the critics'
 initialisation read (learning rates, update counts and batch sizes, prior weights, the actor
-delay): the state is then the one NEW's own pre-training would give, at none of its cost (11 of
-the 14 minutes of a CPU pick-and-place study run). The shapes are checked by the restore.
+delay; not buffer sizes or episodes per iteration): the state is then the one NEW's own
+pre-training would give, at none of its cost (11 of the 14 minutes of a CPU pick-and-place
+study run). A key that changes the state's shapes (a buffer size) is refused by the restore
+(``checkpoint.ShapeMismatch``, naming the array); one that changes only its values (the
+exploration of the critics' probe batch) is not detected: do not fork on those.
 """
 
 from __future__ import annotations

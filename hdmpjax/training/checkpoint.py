@@ -63,8 +63,12 @@ def _manager(directory: Path, keep: int | None) -> ocp.CheckpointManager:
     if keep is not None:
         best = policies.BestN(get_metric_fn=_rank, n=1, keep_checkpoints_without_metrics=False)
         policy = policies.AnyPreservationPolicy([policies.LatestN(n=keep), best])
-    options = ocp.CheckpointManagerOptions(
-        best_fn=_rank, best_mode="max", preservation_policy=policy, create=keep is not None
+    options = ocp.CheckpointManagerOptions(  # synchronous: the host loop waits for each save
+        best_fn=_rank,
+        best_mode="max",
+        preservation_policy=policy,
+        create=keep is not None,
+        enable_async_checkpointing=False,
     )
     return ocp.CheckpointManager(directory, options=options)
 
@@ -183,7 +187,10 @@ def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int,
         for step in steps:
             try:
                 state = manager.restore(step, args=ocp.args.StandardRestore(abstract))
+                _same_shapes(directory / str(step), abstract, state)
                 _verify(directory / str(step), state)
+            except ShapeMismatch:
+                raise  # another config's run: not a damaged step to fall back from
             except Exception as err:  # orbax / tensorstore raise many types for a bad file
                 first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
                 errors.append(f"step {step}: {type(err).__name__}: {first}")
@@ -193,6 +200,24 @@ def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int,
                 continue
             return step, state, unreadable
     raise CheckpointError(f"no readable checkpoint in {directory}: " + "; ".join(errors))
+
+
+class ShapeMismatch(CheckpointError):
+    """A checkpoint whose arrays have other shapes or dtypes than the state they are restored
+    into (orbax would return them as saved): written with another config."""
+
+
+def _same_shapes(folder: Path, abstract: Any, state: Any) -> None:
+    want = jax.tree_util.tree_leaves_with_path(abstract)
+    got = jax.tree_util.tree_leaves(state)
+    for (path, a), b in zip(want, got, strict=True):
+        if tuple(a.shape) != tuple(np.shape(b)) or np.dtype(a.dtype) != np.asarray(b).dtype:
+            where = jax.tree_util.keystr(path)
+            raise ShapeMismatch(
+                f"{folder}: {where} is {np.asarray(b).dtype}{list(np.shape(b))} there and "
+                f"{np.dtype(a.dtype)}{list(a.shape)} in this config's state: written with "
+                "another config"
+            )
 
 
 def _verify(folder: Path, state: Any) -> None:
