@@ -176,15 +176,16 @@ def rk4_step(
     forcing term ``forcing(s)`` taken at the stages' exact phases; the phase advances exactly."""
     half = canonical.phase_step(state.s, 0.5 * dt, tau, system.alpha)
     end = canonical.phase_step(state.s, dt, tau, system.alpha)
+    f_half = forcing(half)  # the two middle stages share their phase: one evaluation
 
-    def slope(x: Array, v: Array, s: Array) -> tuple[Array, Array]:
+    def slope(x: Array, v: Array, s: Array, f: Array) -> tuple[Array, Array]:
         at = DMPState(x=x, v=v, s=s)
-        return v / tau, acceleration(system, x0, g, scaled, at, forcing(s), reference) / tau
+        return v / tau, acceleration(system, x0, g, scaled, at, f, reference) / tau
 
-    k1 = slope(state.x, state.v, state.s)
-    k2 = slope(state.x + 0.5 * dt * k1[0], state.v + 0.5 * dt * k1[1], half)
-    k3 = slope(state.x + 0.5 * dt * k2[0], state.v + 0.5 * dt * k2[1], half)
-    k4 = slope(state.x + dt * k3[0], state.v + dt * k3[1], end)
+    k1 = slope(state.x, state.v, state.s, forcing(state.s))
+    k2 = slope(state.x + 0.5 * dt * k1[0], state.v + 0.5 * dt * k1[1], half, f_half)
+    k3 = slope(state.x + 0.5 * dt * k2[0], state.v + 0.5 * dt * k2[1], half, f_half)
+    k4 = slope(state.x + dt * k3[0], state.v + dt * k3[1], end, forcing(end))
     x = state.x + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
     v = state.v + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
     return DMPState(x=x, v=v, s=end)
