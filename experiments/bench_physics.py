@@ -9,13 +9,19 @@ Timing follows the mjx ``testspeed`` / diffrax habit: compile measured apart fro
 * ``env``: ``lax.scan`` of ``vmap(env.step)`` over the first control steps of the case-1 demo
   (IK + 4 sub-steps).
 * ``c_rollout``: ``mujoco.rollout`` of the same held-control physics, ``--threads`` MjData.
+* ``profile`` (``--profile``): where an ``mjx.step`` spends its time, from the cumulative
+  stages of ``mujoco/mjx/_src/forward.py`` timed as separate programs (``profile_stages``).
 
-Usage: ``python experiments/bench_physics.py --out runs/bench_cpu.json --batches 1 4 16 64``.
+Each ``--variant`` is a set of ``SceneConfig`` keys (``max_contact_points=16,solver_iterations=3``)
+plus ``precision=default|high|highest`` (the matmul precision the programs are traced under); the
+levers of issue 19. Usage: ``python experiments/bench_physics.py --out runs/bench_cpu.json
+--batches 1 4 16 64 --variant max_contact_points=16 max_contact_points=16,max_geom_pairs=8``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -102,6 +108,75 @@ def check_playback(env: UR3PickPlace) -> dict:
             "nonfinite": float(m["nonfinite"].max())}  # fmt: skip
 
 
+def _stage(m: mjx.Model, d: mjx.Data, upto: str) -> mjx.Data:
+    """``mjx.step``'s work up to and including ``upto`` (mujoco 3.17 ``forward.py`` order)."""
+    if upto == "step":
+        return mjx.step(m, d)
+    if upto == "forward":
+        return mjx.forward(m, d)
+    d = mjx.kinematics(m, d)
+    d = mjx.com_pos(m, d)
+    d = mjx.crb(m, d)
+    d = mjx.factor_m(m, d)
+    if upto == "smooth":
+        return d
+    d = mjx.collision(m, d)
+    if upto == "collision":
+        return d
+    return mjx.transmission(m, mjx.make_constraint(m, d))  # "position" = mjx.fwd_position
+
+
+PROFILE_STAGES = ("smooth", "collision", "position", "forward", "step")
+
+
+def profile_stages(env: UR3PickPlace, d0: mjx.Data, batch: int, nstep: int, repeats: int) -> dict:
+    """Seconds per batched call of each cumulative stage of a step and their differences:
+    ``smooth`` (kinematics, com, crb, factor M), ``collision`` (broad + narrow phase),
+    ``constraint`` (make_constraint + transmission), ``solve`` (velocity, actuation, acceleration
+    and the constraint solver) and ``integrate``. Each stage is scanned ``nstep`` times on its own
+    output (the state of ``d0`` after one step, its contacts active), so launch overhead is
+    amortised as in a rollout."""
+    m = env.mjx_model
+    d1 = jax.jit(mjx.step)(m, d0)
+    data = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *jnp.shape(x))), d1)
+    per_call = {}
+    for upto in PROFILE_STAGES:
+
+        def run(d, upto=upto):
+            def body(d, _):
+                with jax.numpy_rank_promotion("allow"):
+                    return jax.vmap(lambda x: _stage(m, x, upto))(d), None
+
+            return jax.lax.scan(body, d, length=nstep)[0]  # all of it: nothing is dead code
+
+        compile_s, run_s = timed(run, data, repeats=repeats)
+        per_call[upto] = {"compile_s": compile_s, "s_per_call": run_s / nstep}
+    t = {k: v["s_per_call"] for k, v in per_call.items()}
+    parts = {"smooth": t["smooth"], "collision": t["collision"] - t["smooth"],
+             "constraint": t["position"] - t["collision"], "solve": t["forward"] - t["position"],
+             "integrate": t["step"] - t["forward"]}  # fmt: skip
+    return {"batch": batch, "nstep": nstep, "stages": per_call, "parts_s": parts,
+            "parts_share": {k: v / t["step"] for k, v in parts.items()}}  # fmt: skip
+
+
+def parse_variant(text: str) -> tuple[dict, str]:
+    """``"max_contact_points=16,precision=default"`` -> (SceneConfig keys, matmul precision)."""
+    fields = {f.name: f.type for f in dataclasses.fields(SceneConfig)}
+    keys, precision = {}, "highest"
+    for item in filter(None, text.split(",")):
+        name, _, value = item.partition("=")
+        if name == "precision":
+            precision = value
+        elif name in fields and fields[name] in ("int", int):
+            keys[name] = int(value)
+        else:
+            ints = [k for k, t in fields.items() if t in ("int", int)]
+            raise SystemExit(
+                f"variant key {name!r} is not an int SceneConfig key ({ints}) or precision"
+            )
+    return keys, precision
+
+
 def bench_c(env: UR3PickPlace, batch: int, nstep: int, threads: int, repeats: int) -> dict:
     """mujoco.rollout of the held-control physics with ``threads`` MjData (C MuJoCo baseline)."""
     m = env.mj_model
@@ -136,6 +211,14 @@ def main() -> None:
     p.add_argument("--check", action="store_true", help="full case-1 playback on this device first")
     p.add_argument("--max-contact-points", type=int, nargs="+", default=[-1],
                    help="MJX contact caps to time (-1: none); C MuJoCo has none")  # fmt: skip
+    p.add_argument(
+        "--variant",
+        nargs="+",
+        default=[],
+        help="SceneConfig int keys and precision, comma-separated (replaces the caps)",
+    )
+    p.add_argument("--profile", type=int, nargs="*", default=[],
+                   help="batches to time the step's stages at (first variant)")  # fmt: skip
     args = p.parse_args()
 
     env = UR3PickPlace()
@@ -150,29 +233,43 @@ def main() -> None:
                   "iterations": env.mj_model.opt.iterations,
                   "ls_iterations": env.mj_model.opt.ls_iterations,
                   "n_substeps": env.n_substeps},
-        "args": vars(args), "physics": [], "env": [], "c_rollout": [], "check": [],
+        "args": vars(args), "physics": [], "env": [], "c_rollout": [], "check": [], "profile": [],
     }  # fmt: skip
     for threads in sorted({1, args.threads}):  # the baseline first: it must not be timed out
         result["c_rollout"].append(bench_c(env, args.c_batch, args.nstep, threads, args.repeats))
         print("c_rollout", result["c_rollout"][-1], flush=True)
-    for cap in args.max_contact_points:
-        if cap != env.config.max_contact_points:
-            env = UR3PickPlace(SceneConfig(max_contact_points=cap))
+    variants = args.variant or [f"max_contact_points={c}" for c in args.max_contact_points]
+    for text in variants:
+        keys, precision = parse_variant(text)
+        env = UR3PickPlace(SceneConfig(**keys))
         d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
-        sizes = {"max_contact_points": cap, "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
+        sizes = {"variant": text, **keys, "precision": precision,
+                 "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
                  "nefc": int(d0._impl.efc_J.shape[-2])}  # fmt: skip
-        if args.check:
-            result["check"].append({**sizes, **check_playback(env)})
-            print("check", result["check"][-1], flush=True)
-        for b in args.batches:
-            rate = bench_physics(env, d0, b, args.nstep, args.repeats)
-            result["physics"].append({**sizes, **rate})
-            print("physics", result["physics"][-1], flush=True)
-            if not args.skip_env:
-                result["env"].append({**sizes, **bench_env(env, b, args.nctrl, args.repeats)})
-                print("env", result["env"][-1], flush=True)
-            with open(args.out, "w") as f:
-                json.dump(result, f, indent=1)
+        with jax.default_matmul_precision(precision):
+            if args.check:
+                result["check"].append({**sizes, **check_playback(env)})
+                print("check", result["check"][-1], flush=True)
+            for b in args.batches:
+                rate = bench_physics(env, d0, b, args.nstep, args.repeats)
+                result["physics"].append({**sizes, **rate})
+                print("physics", result["physics"][-1], flush=True)
+                if not args.skip_env:
+                    result["env"].append({**sizes, **bench_env(env, b, args.nctrl, args.repeats)})
+                    print("env", result["env"][-1], flush=True)
+                _write(args.out, result)
+            if args.profile and text == variants[0]:
+                for b in args.profile:
+                    result["profile"].append(
+                        {**sizes, **profile_stages(env, d0, b, 20, args.repeats)}
+                    )
+                    print("profile", result["profile"][-1], flush=True)
+                    _write(args.out, result)
+
+
+def _write(path: str, result: dict) -> None:
+    with open(path, "w") as f:
+        json.dump(result, f, indent=1)
 
 
 if __name__ == "__main__":

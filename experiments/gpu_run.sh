@@ -3,7 +3,7 @@
 # under its own time limit, writing results under $OUT (run directories as one .tar.gz each,
 # checkpoints left out, since the device tool returns at most 8 files).
 #   parts: physics dmp improve generalize pickplace pickplace_case2 pickplace_pibb pickplace_cmaes
-#          pickplace_shortcut trainbench
+#          pickplace_shortcut trainbench levers pptrain
 # Budgets: PP_SET / PP_TIME (pickplace), IMPROVE_SET / IMPROVE_TIME, GEN_SET / GEN_TIME,
 # TRAINBENCH_* and PHYS_* override the defaults below.
 set -u
@@ -72,6 +72,14 @@ run_part() {
     pickplace|pickplace_case2) train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET ;;
     pickplace_pibb|pickplace_cmaes) train "$part" "$BB_TIME" "$PP_MARGIN" $BB_SET ;;
     pickplace_shortcut) EXP=pickplace train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET $SHORTCUT_SET ;;
+    levers) timeout ${LEVERS_LIMIT:-240} python3 experiments/bench_physics.py --out "$OUT/bench_levers_gpu.json" \
+      --batches ${LEVERS_BATCHES:-4096} --nstep 100 --repeats 3 --c-batch 1024 --threads 16 --skip-env \
+      --profile 4096 --variant ${LEVERS:-max_contact_points=16 max_contact_points=16,solver_iterations=3,ls_iterations=4 \
+      max_contact_points=8 max_contact_points=16,max_geom_pairs=8 max_contact_points=16,precision=default} \
+      > "$OUT/levers.log" 2>&1 ;;
+    pptrain) timeout ${PPTRAIN_LIMIT:-330} python3 experiments/bench_pickplace_train.py \
+      --out "$OUT/bench_pptrain_gpu.json" --batches ${PPTRAIN_BATCHES:-1280 4096} \
+      --variants ${PPTRAIN_VARIANTS:-full} > "$OUT/pptrain.log" 2>&1 ;;
     trainbench) timeout ${TRAINBENCH_LIMIT:-400} python3 experiments/benchmark.py \
       --out "$OUT/bench_train_gpu.json" --skip-dmp --train-batches ${TRAINBENCH_BATCHES:-64 256 1024} \
       > "$OUT/trainbench.log" 2>&1 ;;

@@ -124,6 +124,23 @@ def test_contact_cap_sizes_the_mjx_contact_and_constraint_arrays():
         UR3PickPlace(SceneConfig(max_contact_points=0))
 
 
+def test_pair_cap_and_solver_iterations_reach_the_model():
+    """The broad-phase pair cap culls non-plane pairs per type group (4 kept of the 20
+    capsule-box, 15 box-box and 8 box-mesh pairs: 158 -> 66 slots); the solver keys override
+    the MJCF's iterations; nonsense values are refused by name."""
+    from mujoco import mjx
+
+    env = UR3PickPlace(SceneConfig(max_geom_pairs=4, solver_iterations=3, ls_iterations=4))
+    assert mjx.make_data(env.mjx_model)._impl.contact.dist.shape[-1] == 66
+    assert (env.mj_model.opt.iterations, env.mj_model.opt.ls_iterations) == (3, 4)
+    default = UR3PickPlace().mj_model.opt
+    assert (default.iterations, default.ls_iterations) == (5, 8)
+    with pytest.raises(ValueError, match="max_geom_pairs must be -1"):
+        UR3PickPlace(SceneConfig(max_geom_pairs=-3))
+    with pytest.raises(ValueError, match="solver_iterations must be 0"):
+        UR3PickPlace(SceneConfig(solver_iterations=-1))
+
+
 @pytest.mark.mjx
 def test_mjx_env_short_vmapped_rollout(env, mjx_rollout):
     """2 episodes x 40 control steps (0.32 s) of the case-1 demo: finite, tracked, IK unclamped,

@@ -86,6 +86,13 @@ class SceneConfig:
     (the MJX ``<custom><numeric name="max_contact_points">``); -1 keeps every contact slot
     (158 here, 641 constraint rows). C MuJoCo ignores it. docs/PHYSICS.md has the measured
     effect."""
+    max_geom_pairs: int = -1
+    """MJX only: per pair of geom types keep the ``max_geom_pairs`` pairs nearest by bounding
+    sphere before narrow phase (MJX's broad-phase cull; -1: all 52 pairs). C MuJoCo ignores it."""
+    solver_iterations: int = 0
+    """Constraint solver iterations (0: the MJCF's 5)."""
+    ls_iterations: int = 0
+    """Line-search iterations (0: the MJCF's 8)."""
 
 
 def default_config() -> SceneConfig:
@@ -116,18 +123,39 @@ def object_start(config: SceneConfig, key: Array) -> Float[Array, 3]:
     return jnp.asarray(config.object_pos).at[:2].add(noise)
 
 
-def load_model(xml_path: str, max_contact_points: int = -1) -> mujoco.MjModel:
-    """The scene's MjModel; ``max_contact_points`` >= 1 adds MJX's contact cap as a custom
-    numeric (an existing one in the file is replaced)."""
-    if max_contact_points == -1:
-        return mujoco.MjModel.from_xml_path(xml_path)
-    if max_contact_points < 1:
-        raise ValueError(f"max_contact_points must be -1 (no cap) or >= 1: {max_contact_points}")
+def load_model(
+    xml_path: str,
+    max_contact_points: int = -1,
+    max_geom_pairs: int = -1,
+    solver_iterations: int = 0,
+    ls_iterations: int = 0,
+) -> mujoco.MjModel:
+    """The scene's MjModel with MJX's collision limits and the solver's iteration counts set.
+
+    ``max_contact_points`` / ``max_geom_pairs`` >= 1 become the MJX custom numerics of those
+    names (one in the file is replaced; -1: none): the contact cap keeps the deepest contacts
+    per condim group after narrow phase, the pair cap keeps, per pair of geom types, the pairs
+    nearest by bounding sphere before it (MJX ``collision_driver``; planes are never culled).
+    ``solver_iterations`` / ``ls_iterations`` >= 1 override ``<option iterations / ls_iterations>``
+    (0: the file's)."""
+    limits = {"max_contact_points": max_contact_points, "max_geom_pairs": max_geom_pairs}
+    for name, value in limits.items():
+        if value != -1 and value < 1:
+            raise ValueError(f"{name} must be -1 (no cap) or >= 1: {value}")
+    for name, value in (("solver_iterations", solver_iterations), ("ls_iterations", ls_iterations)):
+        if value < 0:
+            raise ValueError(f"{name} must be 0 (the file's) or >= 1: {value}")
     spec = mujoco.MjSpec.from_file(xml_path)
     for numeric in list(spec.numerics):
-        if numeric.name == "max_contact_points":
+        if numeric.name in limits and limits[numeric.name] != -1:
             spec.delete(numeric)
-    spec.add_numeric(name="max_contact_points", data=[float(max_contact_points)])
+    for name, value in limits.items():
+        if value != -1:
+            spec.add_numeric(name=name, data=[float(value)])
+    if solver_iterations:
+        spec.option.iterations = solver_iterations
+    if ls_iterations:
+        spec.option.ls_iterations = ls_iterations
     return spec.compile()
 
 
@@ -137,7 +165,14 @@ class UR3PickPlace:
 
     def __init__(self, config: SceneConfig | None = None):
         self.config = config if config is not None else default_config()
-        m = load_model(self.config.xml_path or str(MJCF_PATH), self.config.max_contact_points)
+        c = self.config
+        m = load_model(
+            c.xml_path or str(MJCF_PATH),
+            c.max_contact_points,
+            c.max_geom_pairs,
+            c.solver_iterations,
+            c.ls_iterations,
+        )
         self.mj_model = m
         self.mjx_model = mjx.put_model(m, impl=self.config.impl)
         self.n_substeps = int(round(self.config.ctrl_dt / m.opt.timestep))

@@ -1,0 +1,111 @@
+"""Pick-and-place training throughput against batch: one compiled iteration of ``pickplace``.
+
+What is timed is ``make_pickplace``'s chunk at ``iterations_per_chunk=1``: ``num_envs``
+episodes of 1350 control steps (DMP options + IK + 4 MJX sub-steps each, one ``lax.scan``),
+their replay writes, ``sub_updates`` + ``meta_updates`` DDPG steps and the greedy evaluation
+episode, for one seed, the actors moving (``actor_delay=0``). Compile time is reported apart
+(the first call minus the best later one). Each ``--variant`` splits the iteration: ``full``
+(the experiment's step), ``no_updates`` (``sub_updates = meta_updates = 1``: rollouts and replay
+writes), ``no_physics`` (``physics=False``: DMPs, networks and updates without MJX), so that
+physics, networks and updates are read from differences. Device memory is the peak the
+allocator reports (GPU only). Pre-training is cut to 200 steps: it does not change the cost
+of an iteration (every array has a fixed shape).
+
+``python experiments/bench_pickplace_train.py --out runs/bench_pp.json --batches 1280 4096``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+
+import jax
+import numpy as np
+
+from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, make_pickplace
+
+VARIANTS = ("full", "no_updates", "no_physics")
+
+
+def config(num_envs: int, variant: str, base: PickPlaceConfig | None = None) -> PickPlaceConfig:
+    """The ``pickplace`` defaults at ``num_envs`` episodes per iteration, one seed, buffers
+    sized for one iteration at least, under ``variant``."""
+    base = PickPlaceConfig() if base is None else base
+    per_iteration = num_envs * base.task.num_steps
+    train = dataclasses.replace(
+        base.train,
+        num_envs=num_envs,
+        iterations_per_chunk=1,
+        actor_delay=0,
+        sub_buffer=max(base.train.sub_buffer, per_iteration),
+        meta_buffer=max(base.train.meta_buffer, num_envs * 5),
+    )
+    if variant == "no_updates":
+        train = dataclasses.replace(train, sub_updates=1, meta_updates=1)
+    elif variant not in VARIANTS:
+        raise SystemExit(f"unknown variant {variant!r}; choose from {VARIANTS}")
+    return dataclasses.replace(
+        base, seeds=1, pretrain_iters=200, train=train, physics=variant != "no_physics"
+    )
+
+
+def peak_memory_bytes() -> int | None:
+    """The device allocator's peak bytes in use (None where the backend does not say)."""
+    stats = jax.devices()[0].memory_stats() or {}
+    return stats.get("peak_bytes_in_use")
+
+
+def bench_iteration(num_envs: int, variant: str, repeats: int = 2) -> dict:
+    """One row: compile, seconds per iteration and the rates for ``num_envs`` under ``variant``."""
+    cfg = config(num_envs, variant)
+    _, init, chunk, _, _ = make_pickplace(cfg, demonstration(cfg))
+    states, _, _ = jax.block_until_ready(init(jax.random.split(jax.random.PRNGKey(0), 1)))
+    t0 = time.perf_counter()
+    states, metrics = jax.block_until_ready(chunk(states))
+    first = time.perf_counter() - t0
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        states, metrics = jax.block_until_ready(chunk(states))
+        best = min(best, time.perf_counter() - t0)
+    steps = cfg.task.num_steps
+    updates = cfg.train.sub_updates + cfg.train.meta_updates
+    finite = bool(np.all(np.isfinite(np.asarray(jax.device_get(metrics["eval_return"])))))
+    row = {
+        "what": f"pickplace training iteration, {variant}",
+        "variant": variant,
+        "num_envs": num_envs,
+        "episode_steps": steps,
+        "compile_s": first - best,
+        "iteration_s": best,
+        "episodes_per_s": num_envs / best,
+        "control_steps_per_s": num_envs * steps / best,
+        "physics_steps_per_s": num_envs * steps * 4 / best if cfg.physics else None,
+        "updates_per_s": updates / best,
+        "peak_memory_bytes": peak_memory_bytes(),
+        "eval_return_finite": finite,
+    }
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--out", required=True)
+    p.add_argument("--batches", type=int, nargs="+", default=[1280, 4096])
+    p.add_argument("--variants", nargs="+", default=["full"], choices=VARIANTS)
+    p.add_argument("--repeats", type=int, default=2)
+    args = p.parse_args()
+    dev = jax.devices()[0]
+    result = {"device_kind": dev.device_kind, "jax": jax.__version__, "rows": []}
+    for b in args.batches:
+        for variant in args.variants:
+            result["rows"].append(bench_iteration(b, variant, args.repeats))
+            with open(args.out, "w") as f:
+                json.dump(result, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
