@@ -159,22 +159,31 @@ def profile_stages(env: UR3PickPlace, d0: mjx.Data, batch: int, nstep: int, repe
             "parts_share": {k: v / t["step"] for k, v in parts.items()}}  # fmt: skip
 
 
-def parse_variant(text: str) -> tuple[dict, str]:
-    """``"max_contact_points=16,precision=default"`` -> (SceneConfig keys, matmul precision)."""
+DISABLE = {"contact": mujoco.mjtDisableBit.mjDSBL_CONTACT,
+           "constraint": mujoco.mjtDisableBit.mjDSBL_CONSTRAINT}  # fmt: skip
+
+
+def parse_variant(text: str) -> tuple[dict, str, int]:
+    """``"max_contact_points=16,precision=default,disable=contact"`` -> (SceneConfig keys,
+    matmul precision, MuJoCo disable flags: ``contact`` drops collision and contact rows,
+    ``constraint`` every constraint, for the ablation rows of the profile)."""
     fields = {f.name: f.type for f in dataclasses.fields(SceneConfig)}
-    keys, precision = {}, "highest"
+    keys, precision, disable = {}, "highest", 0
     for item in filter(None, text.split(",")):
         name, _, value = item.partition("=")
         if name == "precision":
             precision = value
+        elif name == "disable" and value in DISABLE:
+            disable |= int(DISABLE[value])
         elif name in fields and fields[name] in ("int", int):
             keys[name] = int(value)
         else:
             ints = [k for k, t in fields.items() if t in ("int", int)]
             raise SystemExit(
-                f"variant key {name!r} is not an int SceneConfig key ({ints}) or precision"
+                f"variant key {name!r} is not an int SceneConfig key ({ints}), precision or"
+                f" disable={'|'.join(DISABLE)}"
             )
-    return keys, precision
+    return keys, precision, disable
 
 
 def bench_c(env: UR3PickPlace, batch: int, nstep: int, threads: int, repeats: int) -> dict:
@@ -240,8 +249,11 @@ def main() -> None:
         print("c_rollout", result["c_rollout"][-1], flush=True)
     variants = args.variant or [f"max_contact_points={c}" for c in args.max_contact_points]
     for text in variants:
-        keys, precision = parse_variant(text)
+        keys, precision, disable = parse_variant(text)
         env = UR3PickPlace(SceneConfig(**keys))
+        if disable:  # an ablation: the same model without its contacts / constraints
+            env.mj_model.opt.disableflags |= disable
+            env.mjx_model = mjx.put_model(env.mj_model, impl=env.config.impl)
         d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
         sizes = {"variant": text, **keys, "precision": precision,
                  "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
@@ -258,13 +270,15 @@ def main() -> None:
                     result["env"].append({**sizes, **bench_env(env, b, args.nctrl, args.repeats)})
                     print("env", result["env"][-1], flush=True)
                 _write(args.out, result)
-            if args.profile and text == variants[0]:
-                for b in args.profile:
-                    result["profile"].append(
-                        {**sizes, **profile_stages(env, d0, b, 20, args.repeats)}
-                    )
-                    print("profile", result["profile"][-1], flush=True)
-                    _write(args.out, result)
+    first_keys, first_precision, _ = parse_variant(variants[0])
+    env = UR3PickPlace(SceneConfig(**first_keys))  # the profile last: its rows are the slowest
+    d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
+    with jax.default_matmul_precision(first_precision):
+        for b in args.profile:
+            row = profile_stages(env, d0, b, 20, args.repeats)
+            result["profile"].append({"variant": variants[0], **row})
+            print("profile", result["profile"][-1], flush=True)
+            _write(args.out, result)
 
 
 def _write(path: str, result: dict) -> None:

@@ -72,10 +72,11 @@ run_part() {
     pickplace|pickplace_case2) train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET ;;
     pickplace_pibb|pickplace_cmaes) train "$part" "$BB_TIME" "$PP_MARGIN" $BB_SET ;;
     pickplace_shortcut) EXP=pickplace train "$part" "$PP_TIME" "$PP_MARGIN" $PP_SET $SHORTCUT_SET ;;
-    levers) timeout ${LEVERS_LIMIT:-240} python3 experiments/bench_physics.py --out "$OUT/bench_levers_gpu.json" \
+    levers) timeout ${LEVERS_LIMIT:-270} python3 experiments/bench_physics.py --out "$OUT/bench_levers_gpu.json" \
       --batches ${LEVERS_BATCHES:-4096} --nstep 100 --repeats 3 --c-batch 1024 --threads 16 --skip-env \
       --profile 4096 --variant ${LEVERS:-max_contact_points=16 max_contact_points=16,solver_iterations=3,ls_iterations=4 \
-      max_contact_points=8 max_contact_points=16,max_geom_pairs=8 max_contact_points=16,precision=default} \
+      max_contact_points=8 max_contact_points=16,max_geom_pairs=8 max_contact_points=16,precision=default \
+      max_contact_points=16,disable=contact} \
       > "$OUT/levers.log" 2>&1 ;;
     pptrain) timeout ${PPTRAIN_LIMIT:-330} python3 experiments/bench_pickplace_train.py \
       --out "$OUT/bench_pptrain_gpu.json" --batches ${PPTRAIN_BATCHES:-1280 4096} \
