@@ -100,12 +100,20 @@ def test_critic_learns_a_constant_reward_bandit():
     np.testing.assert_allclose(np.asarray(q), 1.0, atol=0.1)
 
 
-@pytest.mark.parametrize("residual", [False, True])
-def test_actor_moves_up_the_critic_gradient(residual):
+@pytest.mark.parametrize("residual, ensemble", [(False, 0), (True, 0), (False, 3)])
+def test_actor_moves_up_the_critic_gradient(residual, ensemble):
     """Reward = action (one-step): after training, the actor's action has increased, also when
-    the critic sees the action as its deviation from the pre-trained actor's."""
-    cfg = DDPGConfig(critic_lr=1e-2, actor_lr=1e-2, twin_critics=False, residual_critic=residual)
+    the critic sees the action as its deviation from the pre-trained actor's, and when it ascends
+    the mean of an ensemble of three critics."""
+    cfg = DDPGConfig(
+        critic_lr=1e-2,
+        actor_lr=1e-2,
+        twin_critics=False,
+        residual_critic=residual,
+        ensemble=ensemble,
+    )
     learner, state, tr = make_learner(cfg)
+    assert learner.q_values(state.critic, tr.obs, tr.action).shape[0] == max(ensemble, 1)
     prior = learner.act(state, tr.actor_obs)
     seen = np.asarray(learner.critic_action(state, tr.actor_obs, prior + 0.25))
     want = np.full(seen.shape, 0.25) if residual else np.asarray(prior) + 0.25
@@ -126,6 +134,30 @@ def _scale_critic(state, c):
     scaled = {k: c * v for k, v in head.items()}
     params = {"MLP_0": {**state.critic["params"]["MLP_0"], "Dense_1": scaled}}
     return state.replace(critic={**state.critic, "params": params})
+
+
+def test_an_ensemble_actor_ascends_the_mean_of_its_critics():
+    """Critics Q and -3Q (one network, its copy with the head scaled): the twin learner ascends
+    the first (Q), the ensemble their mean (-Q), so with the critics frozen the two actors move
+    their action in opposite directions."""
+    moves = []
+    for ensemble in (0, 2):
+        cfg = DDPGConfig(critic_lr=0.0, actor_lr=1e-3, ensemble=ensemble)
+        learner, state, tr = make_learner(cfg)
+        same = jax.tree.map(lambda v: v.at[1].set(v[0]), state.critic["params"])
+        head = same["MLP_0"]["Dense_1"]
+        sign = lambda v: jnp.array([1.0, -3.0]).reshape(2, *([1] * (v.ndim - 1)))  # noqa: E731
+        head = {k: v * sign(v) for k, v in head.items()}
+        params = {"MLP_0": {**same["MLP_0"], "Dense_1": head}}
+        state = state.replace(critic={**state.critic, "params": params})
+        q = learner.q_values(state.critic, tr.obs, tr.action)
+        np.testing.assert_allclose(np.asarray(q[1]), -3 * np.asarray(q[0]), rtol=1e-5, atol=1e-6)
+        before = float(jnp.mean(learner.act(state, tr.actor_obs)))
+        step = jax.jit(learner.update)
+        for k in jax.random.split(jax.random.PRNGKey(6), 20):
+            state, _ = step(state, tr, k)
+        moves.append(float(jnp.mean(learner.act(state, tr.actor_obs))) - before)
+    assert moves[0] * moves[1] < 0 and min(abs(m) for m in moves) > 1e-3, moves
 
 
 @pytest.mark.parametrize("normalize_q", [True, False])

@@ -78,8 +78,16 @@ class DDPGConfig:
     to 1.6-3.2 return per metre, but the goals then held only under a 20x stronger meta prior
     (``experiments/studies/pickplace_critic_check.py``; docs/BENCHMARKS.md). Off by default."""
 
+    ensemble: int = 0
+    """> 0: this many critics, independently initialised and trained on the same batches; the
+    actor ascends their mean (an ensemble's mean Q has a lower-variance action gradient than one
+    critic's; cf. Chen et al. 2021, REDQ), the bootstrap takes the smaller of the first two
+    (``twin_critics``) or the first. 0: the twin pair (or one critic), the first ascended."""
+
     @property
     def num_critics(self) -> int:
+        if self.ensemble > 0:
+            return self.ensemble
         return 2 if self.twin_critics else 1
 
 
@@ -98,7 +106,6 @@ class Transition(NamedTuple):
 @struct.dataclass
 class DDPGState:
     actor: dict
-    prior_actor: dict
     prior_actor: dict
     critic: dict
     target_actor: dict
@@ -184,7 +191,8 @@ class DDPG(NamedTuple):
         smooth = jnp.clip(smooth, -cfg.target_noise_clip, cfg.target_noise_clip) * noise_std
         next_action = self.bound(next_action + smooth)
         next_action = self.critic_action(state, batch.next_actor_obs, next_action)
-        next_q = jnp.min(self.q_values(state.target_critic, batch.next_obs, next_action), axis=0)
+        next_qs = self.q_values(state.target_critic, batch.next_obs, next_action)
+        next_q = jnp.min(next_qs[: 2 if cfg.twin_critics else 1], axis=0)
         target = jax.lax.stop_gradient(batch.reward + batch.discount * next_q)
 
         action = self.critic_action(state, batch.actor_obs, batch.action)
@@ -204,7 +212,10 @@ class DDPG(NamedTuple):
         def actor_loss(params):
             raw = self.actor.apply({**state.actor, "params": params}, batch.actor_obs)
             action = self.critic_action(state, batch.actor_obs, self.bound(raw))
-            q_batch = self.q_value(critic, batch.obs, action)
+            if cfg.ensemble > 0:
+                q_batch = jnp.mean(self.q_values(critic, batch.obs, action), axis=0)
+            else:
+                q_batch = self.q_value(critic, batch.obs, action)
             q = jnp.mean(q_batch)
             if cfg.normalize_q:
                 q = q / jax.lax.stop_gradient(jnp.mean(jnp.abs(q_batch)) + 1e-6)
