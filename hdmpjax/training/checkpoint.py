@@ -55,16 +55,19 @@ def _rank(metrics: dict) -> float:
     return value if np.isfinite(value) else -np.inf
 
 
-def _manager(directory: Path, keep: int | None) -> ocp.CheckpointManager:
+def _manager(directory: Path, keep: int | None, ranked: bool = True) -> ocp.CheckpointManager:
     """The orbax manager of one agent's checkpoints: steps ranked by ``_rank`` of their
     metrics; with ``keep``, it keeps the newest ``keep`` steps and the best one
-    (``AnyPreservationPolicy([LatestN(keep), BestN(n=1)])``) and deletes the rest."""
+    (``AnyPreservationPolicy([LatestN(keep), BestN(n=1)])``) and deletes the rest. Not
+    ``ranked`` (steps saved without a return, e.g. the pre-trained state): the newest ``keep``."""
     policy = None
-    if keep is not None:
+    if keep is not None and ranked:
         best = policies.BestN(get_metric_fn=_rank, n=1, keep_checkpoints_without_metrics=False)
         policy = policies.AnyPreservationPolicy([policies.LatestN(n=keep), best])
+    elif keep is not None:
+        policy = policies.LatestN(n=keep)
     options = ocp.CheckpointManagerOptions(  # synchronous: the host loop waits for each save
-        best_fn=_rank,
+        best_fn=_rank if ranked else None,
         best_mode="max",
         preservation_policy=policy,
         create=keep is not None,
@@ -85,9 +88,9 @@ class Checkpoints:
     ``save`` tries again (a run resumed after it rewrites the lost step and its metrics).
     """
 
-    def __init__(self, directory: str | Path, keep: int = 3):
+    def __init__(self, directory: str | Path, keep: int = 3, ranked: bool = True):
         self.directory = Path(directory).absolute()
-        self._manager = _manager(self.directory, keep)
+        self._manager = _manager(self.directory, keep, ranked)
 
     def __enter__(self) -> Checkpoints:
         return self
@@ -132,8 +135,8 @@ def _write_error(err: Exception, folder: Path, state: Any) -> Exception:
 
 def save(directory: str | Path, step: int, state: Any, keep: int = 3) -> Path:
     """Writes ``state`` (any pytree of arrays) as step ``step`` and keeps the last ``keep``
-    steps: ``Checkpoints.save`` for a single write."""
-    with Checkpoints(directory, keep) as saved:
+    steps: ``Checkpoints.save`` for a single write, without a return to rank it by."""
+    with Checkpoints(directory, keep, ranked=False) as saved:
         return saved.save(step, state)
 
 
