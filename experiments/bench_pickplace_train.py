@@ -19,10 +19,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import time
 
 import jax
 import numpy as np
+from bench_train import time_chunk  # experiments/bench_train.py: compile apart, best of repeats
 
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, make_pickplace
 
@@ -62,14 +62,7 @@ def bench_iteration(num_envs: int, variant: str, repeats: int = 2) -> dict:
     cfg = config(num_envs, variant)
     _, init, chunk, _, _ = make_pickplace(cfg, demonstration(cfg))
     states, _, _ = jax.block_until_ready(init(jax.random.split(jax.random.PRNGKey(0), 1)))
-    t0 = time.perf_counter()
-    states, metrics = jax.block_until_ready(chunk(states))
-    first = time.perf_counter() - t0
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        states, metrics = jax.block_until_ready(chunk(states))
-        best = min(best, time.perf_counter() - t0)
+    first, best, metrics = time_chunk(chunk, states, repeats)
     steps = cfg.task.num_steps
     updates = cfg.train.sub_updates + cfg.train.meta_updates
     finite = bool(np.all(np.isfinite(np.asarray(jax.device_get(metrics["eval_return"])))))

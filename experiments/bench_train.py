@@ -36,17 +36,24 @@ def _setup(num_envs: int):
     return cfg, demo, agent, init, chunk
 
 
-def bench_fused(num_envs: int, repeats: int) -> dict:
-    cfg, _, _, init, chunk = _setup(num_envs)
-    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
+def time_chunk(chunk, states, repeats: int):
+    """(first call's seconds, best of ``repeats`` later calls, the last metrics) of a compiled
+    training chunk, each call continuing from the previous one's states."""
     t0 = time.perf_counter()
-    states, _ = jax.block_until_ready(chunk(states))
+    states, metrics = jax.block_until_ready(chunk(states))
     first = time.perf_counter() - t0
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
-        states, _ = jax.block_until_ready(chunk(states))
+        states, metrics = jax.block_until_ready(chunk(states))
         best = min(best, time.perf_counter() - t0)
+    return first, best, metrics
+
+
+def bench_fused(num_envs: int, repeats: int) -> dict:
+    cfg, _, _, init, chunk = _setup(num_envs)
+    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
+    first, best, _ = time_chunk(chunk, states, repeats)
     return _row("fused", cfg, num_envs, first - best, best)
 
 
