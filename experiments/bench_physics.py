@@ -41,13 +41,18 @@ from hdmpjax.envs import UR3PickPlace
 from hdmpjax.envs.ur3_pickplace import SceneConfig
 
 
+def _batched(d: mjx.Data, batch: int) -> mjx.Data:
+    """``batch`` copies of ``d`` stacked on a new leading axis (broadcast, not reset per env)."""
+    return jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *jnp.shape(x))), d)
+
+
 def bench_physics(env: UR3PickPlace, d0: mjx.Data, batch: int, nstep: int, repeats: int) -> dict:
     """Held-control mjx.step throughput for one batch size, every env starting at ``d0``.
 
     ``d0`` is broadcast rather than reset per env (a vmapped reset is one more ~25 s GPU compile
     per batch size); the C baseline also starts every env from the same state."""
     m = env.mjx_model
-    data = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *jnp.shape(x))), d0)
+    data = _batched(d0, batch)
 
     def run(d):
         def body(d, _):
@@ -138,7 +143,7 @@ def profile_stages(env: UR3PickPlace, d0: mjx.Data, batch: int, nstep: int, repe
     amortised as in a rollout."""
     m = env.mjx_model
     d1 = jax.jit(mjx.step)(m, d0)
-    data = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *jnp.shape(x))), d1)
+    data = _batched(d1, batch)
     per_call = {}
     for upto in PROFILE_STAGES:
 
@@ -186,6 +191,17 @@ def parse_variant(text: str) -> tuple[dict, str, int]:
     return keys, precision, disable
 
 
+def make_variant(text: str) -> tuple[UR3PickPlace, dict, str]:
+    """The env of a ``--variant`` (its disable flags applied), its SceneConfig keys and its
+    matmul precision."""
+    keys, precision, disable = parse_variant(text)
+    env = UR3PickPlace(SceneConfig(**keys))
+    if disable:  # an ablation: the same model without its contacts / constraints
+        env.mj_model.opt.disableflags |= disable
+        env.mjx_model = mjx.put_model(env.mj_model, impl=env.config.impl)
+    return env, keys, precision
+
+
 def bench_c(env: UR3PickPlace, batch: int, nstep: int, threads: int, repeats: int) -> dict:
     """mujoco.rollout of the held-control physics with ``threads`` MjData (C MuJoCo baseline)."""
     m = env.mj_model
@@ -224,7 +240,7 @@ def main() -> None:
         "--variant",
         nargs="+",
         default=[],
-        help="SceneConfig int keys and precision, comma-separated (replaces the caps)",
+        help="SceneConfig int keys, precision and disable, comma-separated (replaces the caps)",
     )
     p.add_argument("--profile", type=int, nargs="*", default=[],
                    help="batches to time the step's stages at (first variant)")  # fmt: skip
@@ -249,11 +265,7 @@ def main() -> None:
         print("c_rollout", result["c_rollout"][-1], flush=True)
     variants = args.variant or [f"max_contact_points={c}" for c in args.max_contact_points]
     for text in variants:
-        keys, precision, disable = parse_variant(text)
-        env = UR3PickPlace(SceneConfig(**keys))
-        if disable:  # an ablation: the same model without its contacts / constraints
-            env.mj_model.opt.disableflags |= disable
-            env.mjx_model = mjx.put_model(env.mj_model, impl=env.config.impl)
+        env, keys, precision = make_variant(text)
         d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
         sizes = {"variant": text, **keys, "precision": precision,
                  "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
@@ -270,10 +282,11 @@ def main() -> None:
                     result["env"].append({**sizes, **bench_env(env, b, args.nctrl, args.repeats)})
                     print("env", result["env"][-1], flush=True)
                 _write(args.out, result)
-    first_keys, first_precision, _ = parse_variant(variants[0])
-    env = UR3PickPlace(SceneConfig(**first_keys))  # the profile last: its rows are the slowest
+    if not args.profile:
+        return
+    env, _, precision = make_variant(variants[0])  # the profile last: its rows are the slowest
     d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
-    with jax.default_matmul_precision(first_precision):
+    with jax.default_matmul_precision(precision):
         for b in args.profile:
             row = profile_stages(env, d0, b, 20, args.repeats)
             result["profile"].append({"variant": variants[0], **row})

@@ -24,7 +24,13 @@ import jax
 import numpy as np
 from bench_train import time_chunk  # experiments/bench_train.py: compile apart, best of repeats
 
-from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, make_pickplace
+from hdmpjax.envs import UR3PickPlace
+from hdmpjax.training.pickplace import (
+    PickPlaceConfig,
+    demonstration,
+    env_config,
+    make_pickplace,
+)
 
 VARIANTS = ("full", "no_updates", "no_physics")
 
@@ -64,6 +70,7 @@ def bench_iteration(num_envs: int, variant: str, repeats: int = 2) -> dict:
     states, _, _ = jax.block_until_ready(init(jax.random.split(jax.random.PRNGKey(0), 1)))
     first, best, metrics = time_chunk(chunk, states, repeats)
     steps = cfg.task.num_steps
+    substeps = UR3PickPlace(env_config(cfg)).n_substeps if cfg.physics else 0
     updates = cfg.train.sub_updates + cfg.train.meta_updates
     finite = bool(np.all(np.isfinite(np.asarray(jax.device_get(metrics["eval_return"])))))
     row = {
@@ -75,7 +82,7 @@ def bench_iteration(num_envs: int, variant: str, repeats: int = 2) -> dict:
         "iteration_s": best,
         "episodes_per_s": num_envs / best,
         "control_steps_per_s": num_envs * steps / best,
-        "physics_steps_per_s": num_envs * steps * 4 / best if cfg.physics else None,
+        "physics_steps_per_s": num_envs * steps * substeps / best if cfg.physics else None,
         "updates_per_s": updates / best,
         "peak_memory_bytes": peak_memory_bytes(),
         "eval_return_finite": finite,

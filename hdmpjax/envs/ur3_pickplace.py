@@ -168,10 +168,10 @@ class UR3PickPlace:
         c = self.config
         m = load_model(
             c.xml_path or str(MJCF_PATH),
-            c.max_contact_points,
-            c.max_geom_pairs,
-            c.solver_iterations,
-            c.ls_iterations,
+            max_contact_points=c.max_contact_points,
+            max_geom_pairs=c.max_geom_pairs,
+            solver_iterations=c.solver_iterations,
+            ls_iterations=c.ls_iterations,
         )
         self.mj_model = m
         self.mjx_model = mjx.put_model(m, impl=self.config.impl)
