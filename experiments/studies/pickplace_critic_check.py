@@ -15,6 +15,11 @@ where every other goal stays the greedy policy's and the sub-actor acts greedily
 the greedy goals given back give the greedy return-to-go). The true
 gradient is also split by eq. 7's terms (the control term is the path's pull). Also reported:
 the critic's value error ``Q(s_k, g_k) - G_k``. Writes ``RUN/critic_check.json``.
+
+``--lines`` also prints, for seed 0, ``G_k`` and ``Q`` along each axis of each option's goal
+(offsets ``LINE_OFFSETS`` from the greedy goal, every other goal greedy), relative to their values
+at the greedy goal: the shape of what the critic learned, not only its slope (session 17 found a
+dip of ~3 return exactly at the greedy goal this way).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 OPTIONS = ("grasp", "lifted", "before shelf", "release", "destination")
+LINE_OFFSETS = (-0.06, -0.03, -0.02, -0.01, -0.005, 0.0, 0.005, 0.01, 0.02, 0.03, 0.06)
 
 
 def forced_goals(agent):
@@ -43,7 +49,7 @@ def forced_goals(agent):
     return episode
 
 
-def returns_to_go(rewards: jnp.ndarray, gamma: float) -> jnp.ndarray:
+def option_returns_to_go(rewards: jnp.ndarray, gamma: float) -> jnp.ndarray:
     """(K,) ``G_k = sum_{j >= k} gamma^(j - k) R_j`` of (K,) option returns."""
     return jax.lax.scan(lambda g, r: (r + gamma * g, r + gamma * g), 0.0, rewards, reverse=True)[1]
 
@@ -52,6 +58,10 @@ def check_seed(agent, reward_fn, x0, state, step: float) -> dict:
     """Critic and true goal gradients of one seed's greedy policy (see the module docstring)."""
     episode = forced_goals(agent)
     gamma = agent.meta.config.gamma
+    if agent.config.meta_monte_carlo:  # the meta transitions' rewards already are G_k
+        returns_to_go = lambda rewards, gamma: rewards  # noqa: E731
+    else:
+        returns_to_go = option_returns_to_go
     greedy = agent.episode(state, reward_fn, x0, jax.random.PRNGKey(0), 0.0)
     goals, obs = greedy.goals, greedy.meta.obs
     dims = agent.config.meta_dims if agent.config.meta_dims >= 0 else goals.shape[1]
@@ -89,6 +99,60 @@ def check_seed(agent, reward_fn, x0, state, step: float) -> dict:
     }
 
 
+def lines_seed(agent, reward_fn, x0, state) -> tuple[np.ndarray, np.ndarray]:
+    """(K, dims, len(LINE_OFFSETS)) ``G_k`` and ``Q`` with option k's goal moved along one axis,
+    each minus its value at the greedy goal."""
+    episode = forced_goals(agent)
+    greedy = agent.episode(state, reward_fn, x0, jax.random.PRNGKey(0), 0.0)
+    goals = greedy.goals
+    dims = agent.config.meta_dims if agent.config.meta_dims >= 0 else goals.shape[1]
+    offsets = jnp.asarray(LINE_OFFSETS)
+    grid = jnp.eye(goals.size).reshape(*goals.shape, *goals.shape)[:, :dims]  # (K, dims, K, D)
+    moved = goals + offsets[:, None, None, None, None] * grid[None]  # (H, K, dims, K, D)
+    flat = moved.reshape(-1, *goals.shape)
+    to_go = jax.vmap(lambda g: episode(state, reward_fn, x0, g).meta.reward)(flat)
+    if not agent.config.meta_monte_carlo:
+        to_go = jax.vmap(lambda r: option_returns_to_go(r, agent.meta.config.gamma))(to_go)
+    num_options = goals.shape[0]
+    to_go = to_go.reshape(len(LINE_OFFSETS), num_options, dims, num_options)
+    k = np.arange(num_options)
+    g_line = jnp.swapaxes(to_go[:, k, :, k], 1, 2)  # (K, H, dims) -> (K, dims, H)
+
+    def q(g, o, actor_o):
+        return agent.meta.q_value(
+            state.meta.critic, o, agent.meta.critic_action(state.meta, actor_o, g)
+        )
+
+    own = moved[:, k, :, k]  # (K, H, dims, D): option k's own moved goal
+    along = jax.vmap(jax.vmap(q, (0, None, None)), (0, None, None))  # over H, then dims
+    q_line = jax.vmap(along)(own, greedy.meta.obs, greedy.meta.actor_obs)
+    q_line = jnp.swapaxes(q_line, 1, 2)
+    centre = LINE_OFFSETS.index(0.0)
+    return g_line - g_line[..., centre:centre + 1], q_line - q_line[..., centre:centre + 1]
+
+
+def print_lines(run: Path, cfg) -> None:
+    """``lines_seed`` of seed 0 of the run, printed per option and axis."""
+    from hdmpjax.training.pickplace import demonstration, make_pickplace, restore_run
+
+    demo = demonstration(cfg)
+    agent = make_pickplace(cfg, demo)[0]
+    _, _, states = restore_run(run, cfg, "latest")
+    points = cfg.task.points(demo)
+    reward_fn = lambda t, x, xd, info: cfg.task.reward_terms(points, t, x, xd, info)  # noqa: E731
+    x0 = jnp.asarray(demo[0], jnp.float32)
+    state = jax.tree_util.tree_map(lambda a: a[0], states.agent)
+    g_line, q_line = jax.device_get(
+        jax.jit(lambda s: lines_seed(agent, reward_fn, x0, s))(state)
+    )
+    print("offsets [cm]:", " ".join(f"{100 * h:+g}" for h in LINE_OFFSETS))
+    for k in range(g_line.shape[0]):
+        for d in range(g_line.shape[1]):
+            name = OPTIONS[k] if g_line.shape[0] == len(OPTIONS) else f"option {k}"
+            print(f"  {name:13s} {'xyz'[d] if d < 3 else d}: G", np.round(g_line[k, d], 2))
+            print(f"  {'':13s}    Q", np.round(q_line[k, d], 2))
+
+
 def check_run(run: Path, cfg, step: float = 0.005, which: str = "latest") -> dict:
     """Per seed of the pickplace run ``run`` (trained with ``cfg``): ``check_seed``'s arrays."""
     from hdmpjax.training.pickplace import demonstration, make_pickplace, restore_run
@@ -117,6 +181,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("run", type=Path, help="a pickplace run trained with physics=False")
     parser.add_argument("--step", type=float, default=0.005, help="finite-difference step [m]")
     parser.add_argument("--checkpoint", choices=("latest", "best"), default="latest")
+    parser.add_argument("--lines", action="store_true", help="also print G and Q along each axis")
     args = parser.parse_args(argv)
     from hdmpjax.commands.runs import RunError, load_run
 
@@ -146,6 +211,8 @@ def main(argv: list[str] | None = None) -> None:
                 f"Q - G {row['q'][k] - row['return_to_go'][k]:+.4f}"
             )
     print(f"wrote {args.run / 'critic_check.json'}")
+    if args.lines:
+        print_lines(args.run, cfg)
 
 
 if __name__ == "__main__":
