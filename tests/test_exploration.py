@@ -13,12 +13,12 @@ from hdmpjax.training.train import make_trainer
 from hdmpjax.training.viapoint import ViaPointConfig
 
 
-def _agent(split: bool):
+def _agent(split: bool, greedy_tail: bool = True):
     cfg = ViaPointConfig(goal_copies=1)
     cfg = dataclasses.replace(
         cfg,
         hierarchy=dataclasses.replace(
-            cfg.hierarchy, split_exploration=split, meta_monte_carlo=split
+            cfg.hierarchy, split_exploration=split, meta_monte_carlo=split, greedy_tail=greedy_tail
         ),
         train=dataclasses.replace(
             cfg.train, num_envs=6, sub_updates=1, meta_updates=1, sub_buffer=2000, meta_buffer=60
@@ -49,8 +49,10 @@ def test_goal_noise_of_one_option_leaves_the_rest_of_the_episode_greedy():
 
 
 def test_split_exploration_feeds_the_meta_buffer_from_half_the_episodes_only():
-    for split, expected in ((False, 6 * 3), (True, 3 * 3)):
-        cfg, demo, agent, sub, meta = _agent(split)
+    # 6 episodes of 3 options; split: episodes 0-2 move the goal of option 0, 1, 2, and with the
+    # greedy tail each feeds its moved option and the later ones only (3 + 2 + 1 transitions)
+    for split, tail, expected in ((False, True, 6 * 3), (True, False, 3 * 3), (True, True, 6)):
+        cfg, demo, agent, sub, meta = _agent(split, tail)
         reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2)}  # noqa: E731
         metrics = lambda episode: {"end": episode.positions[-1, 0]}  # noqa: E731
         x0 = jnp.asarray(demo[0], jnp.float32)
@@ -61,3 +63,7 @@ def test_split_exploration_feeds_the_meta_buffer_from_half_the_episodes_only():
         assert int(ts.meta_buffer.size) == expected  # 3 options per episode
         if split:  # Monte-Carlo option returns: stored with discount 0
             assert np.all(np.asarray(ts.meta_buffer.data.discount[:expected]) == 0.0)
+        if split and tail:  # the stored phases: options 0, 1, 2 | 1, 2 | 2 (packed in order)
+            phase = np.asarray(ts.meta_buffer.data.actor_obs[:expected, 0])
+            first, second, third = phase[0], phase[1], phase[2]
+            np.testing.assert_allclose(phase, [first, second, third, second, third, third])

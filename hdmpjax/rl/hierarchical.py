@@ -82,6 +82,15 @@ class HierarchyConfig:
     which buries the few return units that a centimetre of goal is worth; with one goal moved
     and the rest of the episode greedy, an option's Monte-Carlo return is a function of that
     goal alone (and of the object's start noise)."""
+    greedy_tail: bool = True
+    """With ``split_exploration`` and ``meta_monte_carlo``: an episode that moves option j's goal
+    feeds the meta buffer its options k >= j only, whose return-to-go is that of the greedy
+    continuation. An earlier option's return-to-go carries option j's exploration, which that
+    option's critic input (its state and its own, greedy, goal) cannot see: at a zero goal offset
+    the critic then regresses on returns lowered by the later options' noise, and off it on clean
+    ones, and it learns a dip of ~3 return (cm) at exactly the greedy goal, whose slopes (10x the
+    true gradient at the via-points) the meta-actor follows (docs/BENCHMARKS.md, session 17).
+    False: every option of those episodes, as before session 17."""
     meta_dims: int = -1
     """How many leading goal dimensions the meta-controller picks (-1: all). The others are the
     demonstration's option goals: with 3, the pick-and-place meta picks goal positions only, as

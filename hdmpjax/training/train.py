@@ -132,24 +132,31 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
 
     def exploration(explore: Array | float) -> tuple[Array, Array]:
         """Noise scales (num_envs, K + 1) of the exploring episodes (``HierarchicalAgent.episode``)
-        and which of them feed the meta buffer: all, or with ``split_exploration`` the first
-        half, each of which moves one option's goal (options in turn) and no forcing term."""
+        and which of their K meta transitions feed the meta buffer, (num_envs, K) bool: all, or
+        with ``split_exploration`` those of the first half of the episodes, each of which moves
+        one option's goal j (options in turn) and no forcing term; of such an episode, with
+        Monte-Carlo option returns and ``greedy_tail``, only the options k >= j (see
+        ``HierarchyConfig.greedy_tail``)."""
         hcfg = agent.config
         num_options = len(hcfg.segment_ends)
         scales = jnp.full((cfg.num_envs, num_options + 1), explore, jnp.float32)
         if not (hcfg.split_exploration and hcfg.hierarchical):
-            return scales, jnp.ones(cfg.num_envs, bool)
+            return scales, jnp.ones((cfg.num_envs, num_options), bool)
         episode = jnp.arange(cfg.num_envs)
         meta = episode < cfg.num_envs // 2
-        moved = (episode % num_options)[:, None] == jnp.arange(num_options)[None]
-        goal_scales = jnp.where(meta[:, None] & moved, scales[:, :-1], 0.0)
+        option = jnp.arange(num_options)[None]
+        moved_option = (episode % num_options)[:, None]
+        goal_scales = jnp.where(meta[:, None] & (moved_option == option), scales[:, :-1], 0.0)
         forcing_scale = jnp.where(meta, 0.0, scales[:, -1])
-        return jnp.concatenate([goal_scales, forcing_scale[:, None]], axis=1), meta
+        feeds = jnp.broadcast_to(meta[:, None], (cfg.num_envs, num_options))
+        if hcfg.meta_monte_carlo and hcfg.greedy_tail:
+            feeds = feeds & (option >= moved_option)
+        return jnp.concatenate([goal_scales, forcing_scale[:, None]], axis=1), feeds
 
     def rollouts(state: AgentState, key: Array, explore: Array | float, key_greedy: Array):
         """``num_envs`` exploring episodes and one greedy one (noise scale 0), all in one vmapped
         scan: the greedy episode adds a lane to the batch, not a second sequential pass. Also
-        returns the exploring episodes' meta-buffer mask (``exploration``)."""
+        returns the exploring episodes' meta-buffer mask, (num_envs, K) (``exploration``)."""
         keys = jnp.concatenate([jax.random.split(key, cfg.num_envs), key_greedy[None]])
         scales, meta_mask = exploration(explore)
         scales = jnp.concatenate([scales, jnp.zeros_like(scales[:1])])
@@ -217,9 +224,8 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         episodes, greedy, meta_mask = rollouts(ts.agent, key_roll, explore, key_eval)
         finite = finite_episodes(episodes)
         sub_buffer = replay.add(ts.sub_buffer, flat(episodes.sub), per_step(finite, episodes.sub))
-        meta_buffer = replay.add(
-            ts.meta_buffer, flat(episodes.meta), per_step(finite & meta_mask, episodes.meta)
-        )
+        meta_feeds = per_step(finite, episodes.meta) & meta_mask.reshape(-1)
+        meta_buffer = replay.add(ts.meta_buffer, flat(episodes.meta), meta_feeds)
         move = ts.iteration >= cfg.actor_delay
         sub, sub_metrics = learn(
             agent.sub, ts.agent.sub, sub_buffer, key_sub, cfg.sub_updates, move
