@@ -160,6 +160,25 @@ def test_an_ensemble_actor_ascends_the_mean_of_its_critics():
     assert moves[0] * moves[1] < 0 and min(abs(m) for m in moves) > 1e-3, moves
 
 
+def test_actor_decay_shrinks_the_actors_steps_to_a_tenth():
+    """Frozen critic, so every actor gradient points the same way: past the decay's end
+    (``actor_decay_steps=30``) the actor's last 10 of 40 updates move its action about a tenth as
+    far as at a constant rate, while its first 5 move it about as far."""
+    moves = []
+    for decay in (0, 30):
+        cfg = DDPGConfig(critic_lr=0.0, actor_lr=1e-3, actor_decay_steps=decay)
+        learner, state, tr = make_learner(cfg)
+        step = jax.jit(learner.update)
+        actions = [float(jnp.mean(learner.act(state, tr.actor_obs)))]
+        for k in jax.random.split(jax.random.PRNGKey(7), 40):
+            state, _ = step(state, tr, k)
+            actions.append(float(jnp.mean(learner.act(state, tr.actor_obs))))
+        moves.append((actions[5] - actions[0], actions[40] - actions[30]))
+    (early_constant, late_constant), (early_decay, late_decay) = moves
+    assert 0.8 < early_decay / early_constant < 1.05, moves
+    assert 0.03 < late_decay / late_constant < 0.2, moves
+
+
 @pytest.mark.parametrize("normalize_q", [True, False])
 def test_normalized_q_makes_the_actor_step_independent_of_the_return_scale(normalize_q):
     """TD3+BC's lambda = 1 / mean|Q|: scaling Q by 1000 leaves the proximal balance alone."""

@@ -37,6 +37,11 @@ class DDPGConfig:
     """Discount per transition."""
     actor_lr: float = 1e-4
     """Adam learning rate of the actor."""
+    actor_decay_steps: int = 0
+    """> 0: the actor's rate follows a cosine from ``actor_lr`` to a tenth of it over this many
+    actor updates, then stays there (0: constant). Near a goal that eq. 7 prices by its distance
+    (kinked at the point) the deterministic policy gradient has the same size on either side,
+    so at a constant rate the goal keeps stepping across the point."""
     critic_lr: float = 1e-3
     """Adam learning rate of the critic."""
     critic_weight_decay: float = 0.0
@@ -137,8 +142,11 @@ class DDPG(NamedTuple):
 
     def _optimisers(self):
         cfg = self.config
+        actor_lr = cfg.actor_lr
+        if cfg.actor_decay_steps > 0:  # counts the actor's own steps (none while it is held)
+            actor_lr = optax.cosine_decay_schedule(cfg.actor_lr, cfg.actor_decay_steps, 0.1)
         actor_opt = optax.chain(
-            optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(cfg.actor_lr)
+            optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(actor_lr)
         )
         critic_opt = optax.chain(
             optax.clip_by_global_norm(cfg.max_grad_norm),
