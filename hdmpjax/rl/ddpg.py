@@ -39,9 +39,10 @@ class DDPGConfig:
     """Adam learning rate of the actor."""
     actor_decay_steps: int = 0
     """> 0: the actor's rate follows a cosine from ``actor_lr`` to a tenth of it over this many
-    actor updates, then stays there (0: constant). Near a goal that eq. 7 prices by its distance
-    (kinked at the point) the deterministic policy gradient has the same size on either side,
-    so at a constant rate the goal keeps stepping across the point."""
+    actor updates, then stays there (0: constant). Meant for goals that eq. 7 prices by their
+    distance (kinked at the point: the policy gradient has the same size on either side, so at a
+    constant rate a goal can step across it); on pick-and-place it was within the runs' spread
+    (docs/BENCHMARKS.md, session 17), so it is off by default."""
     critic_lr: float = 1e-3
     """Adam learning rate of the critic."""
     critic_weight_decay: float = 0.0
