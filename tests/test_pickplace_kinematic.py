@@ -54,3 +54,14 @@ def test_kinematic_pickplace_measures_the_path_but_not_success(tmp_path):
         grasp = np.linalg.norm(row["term_grad"]["grasp"][0])
         assert grasp > 20 * control[0]  # measured 4.8-6.1 against 0.008-0.010
         assert np.all(np.isfinite(row["critic_grad"]))
+    # --lines: G along each goal axis, whose +-5 mm points are the check's own central difference
+    # (the two read the Monte-Carlo meta rewards the same way: as the returns-to-go they are)
+    from pickplace_critic_check import LINE_OFFSETS, lines_run
+
+    g_line, q_line = lines_run(tmp_path, cfg)
+    dims = np.shape(check["seeds"][0]["true_grad"])
+    assert g_line.shape == q_line.shape == (*dims, len(LINE_OFFSETS))
+    centre = LINE_OFFSETS.index(0.0)
+    np.testing.assert_array_equal(g_line[..., centre], 0.0)
+    central = (g_line[..., centre + 1] - g_line[..., centre - 1]) / 0.01
+    np.testing.assert_allclose(central, check["seeds"][0]["true_grad"], rtol=1e-3, atol=1e-3)

@@ -108,7 +108,8 @@ def lines_seed(agent, reward_fn, x0, state) -> tuple[np.ndarray, np.ndarray]:
     dims = agent.config.meta_dims if agent.config.meta_dims >= 0 else goals.shape[1]
     offsets = jnp.asarray(LINE_OFFSETS)
     grid = jnp.eye(goals.size).reshape(*goals.shape, *goals.shape)[:, :dims]  # (K, dims, K, D)
-    moved = goals + offsets[:, None, None, None, None] * grid[None]  # (H, K, dims, K, D)
+    # moved: (H, K, dims, K, D), option k's goal moved along axis d by each offset
+    moved = goals[None, None, None] + offsets[:, None, None, None, None] * grid[None]
     flat = moved.reshape(-1, *goals.shape)
     to_go = jax.vmap(lambda g: episode(state, reward_fn, x0, g).meta.reward)(flat)
     if not agent.config.meta_monte_carlo:
@@ -128,11 +129,11 @@ def lines_seed(agent, reward_fn, x0, state) -> tuple[np.ndarray, np.ndarray]:
     q_line = jax.vmap(along)(own, greedy.meta.obs, greedy.meta.actor_obs)
     q_line = jnp.swapaxes(q_line, 1, 2)
     centre = LINE_OFFSETS.index(0.0)
-    return g_line - g_line[..., centre:centre + 1], q_line - q_line[..., centre:centre + 1]
+    return g_line - g_line[..., centre : centre + 1], q_line - q_line[..., centre : centre + 1]
 
 
-def print_lines(run: Path, cfg) -> None:
-    """``lines_seed`` of seed 0 of the run, printed per option and axis."""
+def lines_run(run: Path, cfg) -> tuple[np.ndarray, np.ndarray]:
+    """``lines_seed`` of seed 0 of the pickplace run ``run`` (trained with ``cfg``)."""
     from hdmpjax.training.pickplace import demonstration, make_pickplace, restore_run
 
     demo = demonstration(cfg)
@@ -142,9 +143,13 @@ def print_lines(run: Path, cfg) -> None:
     reward_fn = lambda t, x, xd, info: cfg.task.reward_terms(points, t, x, xd, info)  # noqa: E731
     x0 = jnp.asarray(demo[0], jnp.float32)
     state = jax.tree_util.tree_map(lambda a: a[0], states.agent)
-    g_line, q_line = jax.device_get(
-        jax.jit(lambda s: lines_seed(agent, reward_fn, x0, s))(state)
-    )
+    lines = jax.jit(lambda s: lines_seed(agent, reward_fn, x0, s))(state)
+    return tuple(np.asarray(a) for a in jax.device_get(lines))
+
+
+def print_lines(run: Path, cfg) -> None:
+    """``lines_run``, printed per option and axis."""
+    g_line, q_line = lines_run(run, cfg)
     print("offsets [cm]:", " ".join(f"{100 * h:+g}" for h in LINE_OFFSETS))
     for k in range(g_line.shape[0]):
         for d in range(g_line.shape[1]):

@@ -146,9 +146,7 @@ class DDPG(NamedTuple):
         actor_lr = cfg.actor_lr
         if cfg.actor_decay_steps > 0:  # counts the actor's own steps (none while it is held)
             actor_lr = optax.cosine_decay_schedule(cfg.actor_lr, cfg.actor_decay_steps, 0.1)
-        actor_opt = optax.chain(
-            optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(actor_lr)
-        )
+        actor_opt = optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(actor_lr))
         critic_opt = optax.chain(
             optax.clip_by_global_norm(cfg.max_grad_norm),
             optax.adamw(cfg.critic_lr, weight_decay=cfg.critic_weight_decay),
