@@ -18,8 +18,8 @@ the critic's value error ``Q(s_k, g_k) - G_k``. Writes ``RUN/critic_check.json``
 
 ``--lines`` also prints, for seed 0, ``G_k`` and ``Q`` along each axis of each option's goal
 (offsets ``LINE_OFFSETS`` from the greedy goal, every other goal greedy), relative to their values
-at the greedy goal: the shape of what the critic learned, not only its slope (session 17 found a
-dip of ~3 return exactly at the greedy goal this way).
+at the greedy goal: the shape of what the critic learned, not only its slope (a dip of ~3
+return exactly at the greedy goal was found this way; docs/BENCHMARKS.md).
 """
 
 from __future__ import annotations
@@ -54,14 +54,28 @@ def option_returns_to_go(rewards: jnp.ndarray, gamma: float) -> jnp.ndarray:
     return jax.lax.scan(lambda g, r: (r + gamma * g, r + gamma * g), 0.0, rewards, reverse=True)[1]
 
 
+def meta_returns_to_go(agent, meta_rewards: jnp.ndarray) -> jnp.ndarray:
+    """(K,) ``G_k`` of an episode's (K,) meta rewards: with Monte-Carlo option returns they
+    already are ``G_k``, else the option returns are discounted back."""
+    if agent.config.meta_monte_carlo:
+        return meta_rewards
+    return option_returns_to_go(meta_rewards, agent.meta.config.gamma)
+
+
+def critic_value(agent, state):
+    """``q(goal, obs, actor_obs)``: the meta-critic's value of ``goal`` as the actor ascends it."""
+
+    def q(g, o, actor_o):
+        return agent.meta.q_value(
+            state.meta.critic, o, agent.meta.critic_action(state.meta, actor_o, g)
+        )
+
+    return q
+
+
 def check_seed(agent, reward_fn, x0, state, step: float) -> dict:
     """Critic and true goal gradients of one seed's greedy policy (see the module docstring)."""
     episode = forced_goals(agent)
-    gamma = agent.meta.config.gamma
-    if agent.config.meta_monte_carlo:  # the meta transitions' rewards already are G_k
-        returns_to_go = lambda rewards, gamma: rewards  # noqa: E731
-    else:
-        returns_to_go = option_returns_to_go
     greedy = agent.episode(state, reward_fn, x0, jax.random.PRNGKey(0), 0.0)
     goals, obs = greedy.goals, greedy.meta.obs
     dims = agent.config.meta_dims if agent.config.meta_dims >= 0 else goals.shape[1]
@@ -71,23 +85,18 @@ def check_seed(agent, reward_fn, x0, state, step: float) -> dict:
         [goals[None, None] + step * basis, goals[None, None] - step * basis]
     ).reshape(-1, *goals.shape)
     runs = jax.vmap(lambda g: episode(state, reward_fn, x0, g))(moved)
-    to_go = jax.vmap(lambda r: returns_to_go(r, gamma))(runs.meta.reward)
+    to_go = jax.vmap(lambda r: meta_returns_to_go(agent, r))(runs.meta.reward)
     to_go = to_go.reshape(2, num_options, dims, num_options)
     k = np.arange(num_options)
     true_grad = (to_go[0, k, :, k] - to_go[1, k, :, k]) / (2 * step)  # (K, dims)
     split = {name: v.reshape(2, num_options, dims) for name, v in runs.reward_terms.items()}
     terms = {name: (v[0] - v[1]) / (2 * step) for name, v in split.items()}
-
-    def q(g, o, actor_o):
-        return agent.meta.q_value(
-            state.meta.critic, o, agent.meta.critic_action(state.meta, actor_o, g)
-        )
-
+    q = critic_value(agent, state)
     actor_obs = greedy.meta.actor_obs
     critic_grad = jax.vmap(jax.grad(q))(goals, obs, actor_obs)[:, :dims]
     value = jax.vmap(q)(goals, obs, actor_obs)
-    actual = returns_to_go(greedy.meta.reward, gamma)
-    replayed = returns_to_go(episode(state, reward_fn, x0, goals).meta.reward, gamma)
+    actual = meta_returns_to_go(agent, greedy.meta.reward)
+    replayed = meta_returns_to_go(agent, episode(state, reward_fn, x0, goals).meta.reward)
     return {
         "true_grad": true_grad,
         "critic_grad": critic_grad,
@@ -111,19 +120,14 @@ def lines_seed(agent, reward_fn, x0, state) -> tuple[np.ndarray, np.ndarray]:
     # moved: (H, K, dims, K, D), option k's goal moved along axis d by each offset
     moved = goals[None, None, None] + offsets[:, None, None, None, None] * grid[None]
     flat = moved.reshape(-1, *goals.shape)
-    to_go = jax.vmap(lambda g: episode(state, reward_fn, x0, g).meta.reward)(flat)
-    if not agent.config.meta_monte_carlo:
-        to_go = jax.vmap(lambda r: option_returns_to_go(r, agent.meta.config.gamma))(to_go)
+    to_go = jax.vmap(
+        lambda g: meta_returns_to_go(agent, episode(state, reward_fn, x0, g).meta.reward)
+    )(flat)
     num_options = goals.shape[0]
     to_go = to_go.reshape(len(LINE_OFFSETS), num_options, dims, num_options)
     k = np.arange(num_options)
     g_line = jnp.swapaxes(to_go[:, k, :, k], 1, 2)  # (K, H, dims) -> (K, dims, H)
-
-    def q(g, o, actor_o):
-        return agent.meta.q_value(
-            state.meta.critic, o, agent.meta.critic_action(state.meta, actor_o, g)
-        )
-
+    q = critic_value(agent, state)
     own = moved[:, k, :, k]  # (K, H, dims, D): option k's own moved goal
     along = jax.vmap(jax.vmap(q, (0, None, None)), (0, None, None))  # over H, then dims
     q_line = jax.vmap(along)(own, greedy.meta.obs, greedy.meta.actor_obs)
@@ -132,17 +136,27 @@ def lines_seed(agent, reward_fn, x0, state) -> tuple[np.ndarray, np.ndarray]:
     return g_line - g_line[..., centre : centre + 1], q_line - q_line[..., centre : centre + 1]
 
 
-def lines_run(run: Path, cfg) -> tuple[np.ndarray, np.ndarray]:
-    """``lines_seed`` of seed 0 of the pickplace run ``run`` (trained with ``cfg``)."""
+def restored(run: Path, cfg, which: str = "latest"):
+    """(agent, eq. 7's ``reward_fn``, start pose, per-seed agent states) of the pickplace run
+    ``run`` trained with ``cfg`` (its ``latest`` or ``best`` checkpoint)."""
     from hdmpjax.training.pickplace import demonstration, make_pickplace, restore_run
 
+    if cfg.physics:
+        raise ValueError(
+            "the check needs a run trained with physics=False (deterministic episodes)"
+        )
     demo = demonstration(cfg)
     agent = make_pickplace(cfg, demo)[0]
-    _, _, states = restore_run(run, cfg, "latest")
+    _, _, states = restore_run(run, cfg, which)
     points = cfg.task.points(demo)
     reward_fn = lambda t, x, xd, info: cfg.task.reward_terms(points, t, x, xd, info)  # noqa: E731
-    x0 = jnp.asarray(demo[0], jnp.float32)
-    state = jax.tree_util.tree_map(lambda a: a[0], states.agent)
+    return agent, reward_fn, jnp.asarray(demo[0], jnp.float32), states.agent
+
+
+def lines_run(run: Path, cfg) -> tuple[np.ndarray, np.ndarray]:
+    """``lines_seed`` of seed 0 of the pickplace run ``run`` (trained with ``cfg``)."""
+    agent, reward_fn, x0, states = restored(run, cfg)
+    state = jax.tree_util.tree_map(lambda a: a[0], states)
     lines = jax.jit(lambda s: lines_seed(agent, reward_fn, x0, s))(state)
     return tuple(np.asarray(a) for a in jax.device_get(lines))
 
@@ -160,20 +174,9 @@ def print_lines(run: Path, cfg) -> None:
 
 def check_run(run: Path, cfg, step: float = 0.005, which: str = "latest") -> dict:
     """Per seed of the pickplace run ``run`` (trained with ``cfg``): ``check_seed``'s arrays."""
-    from hdmpjax.training.pickplace import demonstration, make_pickplace, restore_run
-
-    if cfg.physics:
-        raise ValueError(
-            "the check needs a run trained with physics=False (deterministic episodes)"
-        )
-    demo = demonstration(cfg)
-    agent = make_pickplace(cfg, demo)[0]
-    _, _, states = restore_run(run, cfg, which)
-    points = cfg.task.points(demo)
-    reward_fn = lambda t, x, xd, info: cfg.task.reward_terms(points, t, x, xd, info)  # noqa: E731
-    x0 = jnp.asarray(demo[0], jnp.float32)
+    agent, reward_fn, x0, states = restored(run, cfg, which)
     check = lambda s: check_seed(agent, reward_fn, x0, s, step)  # noqa: E731
-    checked = jax.device_get(jax.jit(jax.vmap(check))(states.agent))  # leaves (seeds, ...)
+    checked = jax.device_get(jax.jit(jax.vmap(check))(states))  # leaves (seeds, ...)
     rows = [jax.tree_util.tree_map(lambda a, i=i: np.asarray(a[i]).tolist(), checked)
             for i in range(cfg.seeds)]  # fmt: skip
     report = {"step_m": step, "checkpoint": which, "seeds": rows}

@@ -42,7 +42,7 @@ class DDPGConfig:
     actor updates, then stays there (0: constant). Meant for goals that eq. 7 prices by their
     distance (kinked at the point: the policy gradient has the same size on either side, so at a
     constant rate a goal can step across it); on pick-and-place it was within the runs' spread
-    (docs/BENCHMARKS.md, session 17), so it is off by default."""
+    (docs/BENCHMARKS.md), so it is off by default."""
     critic_lr: float = 1e-3
     """Adam learning rate of the critic."""
     critic_weight_decay: float = 0.0

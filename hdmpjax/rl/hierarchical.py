@@ -89,8 +89,8 @@ class HierarchyConfig:
     option's critic input (its state and its own, greedy, goal) cannot see: at a zero goal offset
     the critic then regresses on returns lowered by the later options' noise, and off it on clean
     ones, and it learns a dip of ~3 return (cm) at exactly the greedy goal, whose slopes (10x the
-    true gradient at the via-points) the meta-actor follows (docs/BENCHMARKS.md, session 17).
-    False: every option of those episodes, as before session 17."""
+    true gradient at the via-points) the meta-actor follows (docs/BENCHMARKS.md, "the
+    meta-critic's dip at the greedy goal"). False: every option of those episodes."""
     meta_dims: int = -1
     """How many leading goal dimensions the meta-controller picks (-1: all). The others are the
     demonstration's option goals: with 3, the pick-and-place meta picks goal positions only, as
