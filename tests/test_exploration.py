@@ -5,6 +5,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from hdmpjax.demo.generators import viapoint_line
 from hdmpjax.rl.networks import init_actor
@@ -13,12 +14,16 @@ from hdmpjax.training.train import make_trainer
 from hdmpjax.training.viapoint import ViaPointConfig
 
 
-def _agent(split: bool, greedy_tail: bool = True):
+def _agent(split: bool, greedy_tail: bool = True, **hierarchy):
     cfg = ViaPointConfig(goal_copies=1)
     cfg = dataclasses.replace(
         cfg,
         hierarchy=dataclasses.replace(
-            cfg.hierarchy, split_exploration=split, meta_monte_carlo=split, greedy_tail=greedy_tail
+            cfg.hierarchy,
+            split_exploration=split,
+            meta_monte_carlo=split,
+            greedy_tail=greedy_tail,
+            **hierarchy,
         ),
         train=dataclasses.replace(
             cfg.train, num_envs=6, sub_updates=1, meta_updates=1, sub_buffer=2000, meta_buffer=60
@@ -67,3 +72,44 @@ def test_split_exploration_feeds_the_meta_buffer_from_half_the_episodes_only():
             phase = np.asarray(ts.meta_buffer.data.actor_obs[:expected, 0])
             first, second, third = phase[0], phase[1], phase[2]
             np.testing.assert_allclose(phase, [first, second, third, second, third, third])
+
+
+def test_noise_groups_move_their_options_together_and_feed_from_the_groups_first_option():
+    from hdmpjax.rl.hierarchical import AgentState
+
+    def offsets(groups):
+        # goal offsets from greedy when only option 1 explores, and when only option 2 does:
+        # either way the options before it are greedy, so the offset is that option's draw
+        cfg, demo, agent, sub, meta = _agent(True, noise_groups=groups, option_noise=(1, 1, 2))
+        empty = {"params": {}}
+        state = AgentState(sub=agent.sub.init(sub, empty), meta=agent.meta.init(meta, empty))
+        reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2)}  # noqa: E731
+        x0, key = jnp.asarray(demo[0], jnp.float32), jax.random.PRNGKey(3)
+        greedy = agent.episode(state, reward, x0, key, 0.0).goals
+        first = agent.episode(state, reward, x0, key, jnp.asarray([0.0, 1.0, 0.0, 0.0])).goals
+        second = agent.episode(state, reward, x0, key, jnp.asarray([0.0, 0.0, 1.0, 0.0])).goals
+        return np.asarray(first - greedy)[1], np.asarray(second - greedy)[2]
+
+    first, second = offsets((0, 1, 1))
+    assert np.linalg.norm(first) > 1e-3
+    np.testing.assert_allclose(second, 2.0 * first, rtol=1e-4, atol=1e-7)  # one draw, factor 2
+    first, second = offsets(())
+    assert np.linalg.norm(second - 2.0 * first) > 1e-3  # without groups: draws of their own
+
+    # 6 episodes take the groups {0}, {1, 2} in turn: the meta-exploring episodes 0-2 move
+    # option 0 | options 1 and 2 | option 0 and, with the greedy tail, store 3 + 2 + 3
+    cfg, demo, agent, sub, meta = _agent(True, noise_groups=(0, 1, 1))
+    reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2)}  # noqa: E731
+    metrics = lambda episode: {"end": episode.positions[-1, 0]}  # noqa: E731
+    x0 = jnp.asarray(demo[0], jnp.float32)
+    cfg_train = dataclasses.replace(cfg.train, iterations_per_chunk=1)
+    trainer = make_trainer(agent, reward, metrics, x0, cfg_train)
+    ts, _ = jax.jit(trainer.init)(jax.random.PRNGKey(0), sub, meta)
+    ts, _ = jax.jit(trainer.chunk)(ts)
+    assert int(ts.meta_buffer.size) == 3 + 2 + 3
+
+
+@pytest.mark.parametrize("name", ["option_noise", "option_prior", "noise_groups"])
+def test_a_per_option_setting_of_the_wrong_length_is_named(name):
+    with pytest.raises(ValueError, match=f"hierarchy.{name} has 2 values for 3 options"):
+        _agent(True, **{name: (1, 1)})

@@ -225,7 +225,8 @@ def test_return_to_go_discounts_the_later_options():
 
 def test_option_prior_scale_gives_each_options_meta_observation_its_factor():
     """The meta actor sees the phase at each option's start; ``hierarchy.option_prior`` turns it
-    into that option's factor of the proximal weight (and a wrong count is named)."""
+    into that option's factor of the proximal weight (a wrong count is named by ``build``:
+    ``tests/test_exploration.py``)."""
     import dataclasses
 
     import jax.numpy as jnp
@@ -239,5 +240,3 @@ def test_option_prior_scale_gives_each_options_meta_observation_its_factor():
     phases = jnp.exp(-alpha * jnp.array([0.0, 100.0, 250.0]) / 400.0)[:, None]
     np.testing.assert_array_equal(np.asarray(scale(phases)), [20.0, 1.0, 5.0])
     assert option_prior_scale(dataclasses.replace(hcfg, option_prior=()), alpha) is None
-    with pytest.raises(ValueError, match="option_prior has 2 factors for 3 options"):
-        option_prior_scale(dataclasses.replace(hcfg, option_prior=(1.0, 2.0)), alpha)

@@ -91,6 +91,14 @@ class HierarchyConfig:
     ones, and it learns a dip of ~3 return (cm) at exactly the greedy goal, whose slopes (10x the
     true gradient at the via-points) the meta-actor follows (docs/BENCHMARKS.md, "the
     meta-critic's dip at the greedy goal"). False: every option of those episodes."""
+    noise_groups: tuple[int, ...] = ()
+    """Group of each option's goal noise (empty: each option its own). Options of one group are
+    explored together: with ``split_exploration`` one episode moves all of them (the episodes
+    take the groups in turn), and their goals get one shared draw (times each option's
+    ``option_noise``). With ``greedy_tail`` such an episode feeds the options from the group's
+    first one on: the first one's return-to-go then carries the others' offset, the same as its
+    own, a function of its goal alone. Pick-and-place's shortcut moves its two via-points
+    together (docs/BENCHMARKS.md, "the via-points explored together")."""
     meta_dims: int = -1
     """How many leading goal dimensions the meta-controller picks (-1: all). The others are the
     demonstration's option goals: with 3, the pick-and-place meta picks goal positions only, as
@@ -170,7 +178,8 @@ class HierarchicalAgent(NamedTuple):
         key, key_plant = jax.random.split(key)
         plant_state = None if self.plant is None else self.plant.reset(key_plant)
         zeros = jnp.zeros_like(x0)
-        return (x0, zeros, x0, x0, zeros, key, plant_state, x0)
+        goal_key = jax.random.fold_in(key, 1 << 20)  # one per episode: shared goal draws
+        return (x0, zeros, x0, x0, zeros, key, goal_key, plant_state, x0)
 
     def step(self, state: AgentState, reward_fn, explore, carry: tuple, inputs) -> tuple:
         """One control step: meta goal (at option starts), forcing term, DMP, plant, rewards.
@@ -179,7 +188,7 @@ class HierarchicalAgent(NamedTuple):
         ``inputs`` is one row of ``schedule()``; returns ``(carry, outputs)`` for ``lax.scan``.
         """
         cfg = self.config
-        x, xd, x_start, g, noise, key, plant_state, measured = carry
+        x, xd, x_start, g, noise, key, goal_key, plant_state, measured = carry
         t, k, n, span = inputs
         dim = x.shape[0]
         key, key_goal, key_noise = jax.random.split(key, 3)
@@ -187,6 +196,8 @@ class HierarchicalAgent(NamedTuple):
         if cfg.hierarchical:
             proposal = self.meta.act(state.meta, meta_actor_obs)
             factor = 1.0 if not cfg.option_noise else jnp.asarray(cfg.option_noise)[k]
+            if cfg.noise_groups:  # the same draw for every option of k's group
+                key_goal = jax.random.fold_in(goal_key, jnp.asarray(cfg.noise_groups)[k])
             goal_noise = explore[k] * factor * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
             proposal = proposal + goal_noise
             proposal = self.meta.bound(proposal)
@@ -235,7 +246,7 @@ class HierarchicalAgent(NamedTuple):
             next_obs=jnp.concatenate([nxt.s[None], g, x_next - g, xd_next]),
         )
         out = (transition, meta_actor_obs, meta_obs, g, r_ext, terms, x_next, measured_next)
-        carry = (x_next, xd_next, x_start, g, noise, key, plant_state, measured_next)
+        carry = (x_next, xd_next, x_start, g, noise, key, goal_key, plant_state, measured_next)
         return carry, out
 
     def episode(

@@ -86,6 +86,12 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
     system = cfg.dmp.system()
     ends = cfg.task.segment_ends if hierarchical else (cfg.task.num_steps,)
     hcfg = dataclasses.replace(cfg.hierarchy, segment_ends=ends, hierarchical=hierarchical)
+    if hierarchical:
+        for name in ("option_noise", "option_prior", "noise_groups"):
+            values = getattr(hcfg, name)
+            if values and len(values) != len(ends):
+                count = f"{len(values)} values for {len(ends)} options"
+                raise ValueError(f"hierarchy.{name} has {count}")
     targets = option_targets(
         system, demo, cfg.task.dt, ends, cfg.dmp.min_amplitude, cfg.goal_jitter, cfg.goal_copies
     )
@@ -119,10 +125,6 @@ def option_prior_scale(hcfg: HierarchyConfig, alpha: float):
     if not hcfg.option_prior or not hcfg.hierarchical:
         return None
     ends = np.asarray(hcfg.segment_ends)
-    if len(hcfg.option_prior) != len(ends):
-        raise ValueError(
-            f"hierarchy.option_prior has {len(hcfg.option_prior)} factors for {len(ends)} options"
-        )
     starts = np.concatenate([[0], ends[:-1]])
     phases = jnp.asarray(np.exp(-alpha * starts / ends[-1]), jnp.float32)
     factors = jnp.asarray(hcfg.option_prior, jnp.float32)

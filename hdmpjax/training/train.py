@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 from jax import Array
 
@@ -134,23 +135,27 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         """Noise scales (num_envs, K + 1) of the exploring episodes (``HierarchicalAgent.episode``)
         and which of their K meta transitions feed the meta buffer, (num_envs, K) bool: all, or
         with ``split_exploration`` those of the first half of the episodes, each of which moves
-        one option's goal j (options in turn) and no forcing term; of such an episode, with
-        Monte-Carlo option returns and ``greedy_tail``, only the options k >= j (see
-        ``HierarchyConfig.greedy_tail``)."""
+        the goals of one option j, or of one of ``noise_groups`` (j its first option), taking them
+        in turn, and no forcing term; of such an episode, with Monte-Carlo option returns and
+        ``greedy_tail``, only the options k >= j (see ``HierarchyConfig.greedy_tail``)."""
         hcfg = agent.config
         num_options = len(hcfg.segment_ends)
         scales = jnp.full((cfg.num_envs, num_options + 1), explore, jnp.float32)
         if not (hcfg.split_exploration and hcfg.hierarchical):
             return scales, jnp.ones((cfg.num_envs, num_options), bool)
+        group = np.asarray(hcfg.noise_groups or range(num_options))
+        groups = np.unique(group)
+        first = np.asarray([np.flatnonzero(group == g)[0] for g in groups])
         episode = jnp.arange(cfg.num_envs)
         meta = episode < cfg.num_envs // 2
         option = jnp.arange(num_options)[None]
-        moved_option = (episode % num_options)[:, None]
-        goal_scales = jnp.where(meta[:, None] & (moved_option == option), scales[:, :-1], 0.0)
+        moved = (episode % len(groups))[:, None]  # which group the episode explores
+        moves = jnp.asarray(group)[None] == jnp.asarray(groups)[moved]
+        goal_scales = jnp.where(meta[:, None] & moves, scales[:, :-1], 0.0)
         forcing_scale = jnp.where(meta, 0.0, scales[:, -1])
         feeds = jnp.broadcast_to(meta[:, None], (cfg.num_envs, num_options))
         if hcfg.meta_monte_carlo and hcfg.greedy_tail:
-            feeds = feeds & (option >= moved_option)
+            feeds = feeds & (option >= jnp.asarray(first)[moved])
         return jnp.concatenate([goal_scales, forcing_scale[:, None]], axis=1), feeds
 
     def rollouts(state: AgentState, key: Array, explore: Array | float, key_greedy: Array):
