@@ -94,8 +94,10 @@ def test_tiny_pickplace_run_in_mjx(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["eval_episodes"] == 1 and summary["nonfinite_episodes"] == 0
     assert summary["learned_path_length_m"] > 0.5  # the arm moved through the task
-    best = summary["best_checkpoint"]  # one chunk: the best checkpoint is the final parameters
-    assert best["iteration"] == 1 and best["return"] == pytest.approx(summary["return"], abs=1e-5)
+    # one iteration: its greedy episode ran the pre-trained actors, which the result keeps
+    assert summary["policy"] == "kept" and summary["kept_iteration_per_seed"] == [0]
+    assert summary["return"] == pytest.approx(summary["pretrained_eval"]["return"], abs=1e-5)
+    assert np.isfinite(summary["final_iterate"]["return"])
     names = {p.name for p in out.glob("*.png")}
     assert {"fig8_trajectory.png", "fig11_gripper.png", "curves_success_return.png"} <= names
     cli.main(["eval", str(out), "--episodes", "1"])  # restores the checkpoint, trains nothing

@@ -8,6 +8,7 @@ case 1's slow test.
 import json
 
 import numpy as np
+import pytest
 from test_pickplace import CPU  # the case-1 run's tiny budget
 
 from hdmpjax import cli
@@ -40,3 +41,9 @@ def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
     cli.main(["eval", str(out), "--episodes", "1"])  # restores the checkpoint, trains nothing
     report = json.loads((out / "eval.json").read_text())
     assert report["eval_episodes"] == 1 and report["grasp_dist_m"] < 0.04
+    # without physics the episodes are deterministic: eval repeats the summary's policies, the
+    # kept one (the run's result) by default and the last iterate with --policy final
+    assert report["policy"] == "kept" and report["return"] == pytest.approx(summary["return"])
+    cli.main(["eval", str(out), "--episodes", "1", "--policy", "final"])
+    final = json.loads((out / "eval.json").read_text())
+    assert final["return"] == pytest.approx(summary["final_iterate"]["return"])

@@ -1,5 +1,5 @@
-"""``hdmpjax eval RUN [--episodes N] [--seed S] [--checkpoint best]``: a trained
-pick-and-place run's greedy policy on new episodes (new object start noise), written to
+"""``hdmpjax eval RUN [--episodes N] [--seed S] [--checkpoint best] [--policy final]``: a
+trained pick-and-place run's greedy policy on new episodes (new object start noise), written to
 ``RUN/eval.json``.
 
 Rebuilds the run from ``RUN/run.json`` (experiment, overrides, demo copy) and restores its
@@ -28,6 +28,13 @@ def main(argv: list[str] | None = None) -> None:
         default="latest",
         help="the newest checkpoint or the best by greedy return",
     )
+    parser.add_argument(
+        "--policy",
+        choices=("kept", "final"),
+        default=None,
+        help="the checkpoint's kept actors (best greedy return in training) or its last ones "
+        "(default: the run's own policy setting)",
+    )
     args = parser.parse_args(argv)
     from hdmpjax.commands.runs import RunError, load_run
 
@@ -52,9 +59,15 @@ def main(argv: list[str] | None = None) -> None:
     except (ValueError, KeyError, TypeError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
+    policy = args.policy or cfg.policy
+    if policy == "kept":
+        from hdmpjax.training.train import kept_states
+
+        states = kept_states(states)
     report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, args.seed)
     report["seed"] = args.seed
     report["checkpoint"] = args.checkpoint
+    report["policy"] = policy
     from hdmpjax.training import rundir
 
     rundir.write_json(args.run / "eval.json", report)  # atomic: a crash keeps the old eval.json

@@ -36,7 +36,7 @@ from hdmpjax.training.runner import (
     train_chunks,
     trained_iterations,
 )
-from hdmpjax.training.train import TrainConfig
+from hdmpjax.training.train import TrainConfig, kept_states
 
 CASES = {
     1: (tuple(ur3_demos.OBJECT_CASE1), float(ur3_demos.CASE1_YAW)),
@@ -63,6 +63,12 @@ class PickPlaceConfig(HRLConfig):
     is made for it."""
     eval_episodes: int = 32
     """Greedy evaluation episodes per seed after training (new PRNG keys)."""
+    policy: str = "kept"
+    """The policy a run reports as its result: ``kept``, per seed the actors with the best
+    greedy return seen in training (``train.KeptPolicy``: the pre-trained policy is the floor, a
+    conservative update), or ``final``, the last iterate. The summary reports beside it, on the
+    same new episodes, the last iterate (``final_iterate``) or, with ``final``, the best
+    checkpoint, and the pre-trained policy (``pretrained_eval``)."""
     pretrain_iters: int = 100_000
     """Adam steps of actor pre-training: the 1350-step, 7-D demo needs more than the via-point's
     20k (at 20k the pre-trained DMP was up to 2 cm off; at 100k 1.9 cm max, the grasp 6 mm)."""
@@ -152,7 +158,10 @@ class PickPlaceRun(NamedTuple):
 
 def check_budget(cfg: PickPlaceConfig) -> None:
     """``ValueError`` naming the keys when the sub-controller's buffer cannot hold one
-    iteration's transitions (checked before the run directory is touched)."""
+    iteration's transitions, or ``policy`` is not one there is (checked before the run
+    directory is touched)."""
+    if cfg.policy not in ("kept", "final"):
+        raise ValueError(f"policy must be 'kept' or 'final', not {cfg.policy!r}")
     per_iteration = cfg.train.num_envs * cfg.task.num_steps
     if per_iteration > cfg.train.sub_buffer:
         raise ValueError(
@@ -193,20 +202,30 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
     states, pre, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, resume, shown)
     train_s = time.time() - start
     trained = trained_iterations(states, cfg.train.actor_delay)
-    report, first = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
-    before = report  # actors that never moved are the pre-trained policy: the same episodes
+    seed = cfg.seed + 10_000  # every policy below on the same episodes (paired)
+    final, first = evaluate_policy(cfg, evaluate, metrics_fn, states, seed)
+    if cfg.policy == "kept":
+        report, first = evaluate_policy(cfg, evaluate, metrics_fn, kept_states(states), seed)
+        beside = {"final_iterate": summary_keys(final)}
+    else:  # the best checkpoint: what the kept policy is, at chunk granularity
+        report = final
+        done = trained["iterations"]
+        beside = {
+            "best_checkpoint": evaluate_best(cfg, out, evaluate, metrics_fn, states, final, done)
+        }
+    before = final  # actors that never moved are the pre-trained policy
     if trained["actor_iterations"]:
-        before, _ = evaluate_policy(
-            cfg, evaluate, metrics_fn, pretrained_states(states), cfg.seed + 10_000
-        )
-    best = evaluate_best(cfg, out, evaluate, metrics_fn, states, report, trained["iterations"])
+        before, _ = evaluate_policy(cfg, evaluate, metrics_fn, pretrained_states(states), seed)
+    kept_iteration = np.asarray(jax.device_get(states.kept.iteration)).tolist()
     pre = jax.device_get(pre)
     summary = {
         "environment": environment(),
         "case": cfg.case,
         **report,
         "demo_path_length_m": path_length(demo[:, :3]),
-        "best_checkpoint": best,
+        "policy": cfg.policy,
+        "kept_iteration_per_seed": kept_iteration,
+        **beside,
         "pretrained_eval": before,
         "improved_seeds": int(
             np.sum(np.array(report["return_per_seed"]) > before["return_per_seed"])
@@ -296,9 +315,16 @@ def evaluate_best(
     else:
         states = checkpoint.restore(directory, like, step)
         report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
-    keys = ("success_rate", "success_rate_per_seed", "learned_path_length_m", "grasp_dist_m",
-            "release_dist_m", "return", "return_per_seed", "return_m")  # fmt: skip
-    return {"iteration": step, **{k: report[k] for k in keys}}
+    return {"iteration": step, **summary_keys(report)}
+
+
+def summary_keys(report: dict) -> dict:
+    """The headline entries of an ``evaluate_policy`` report (for the policies beside the
+    result)."""
+    keys = ("success_rate", "success_rate_per_seed", "learned_path_length_m",
+            "learned_path_length_per_seed_m", "grasp_dist_m", "release_dist_m", "return",
+            "return_per_seed", "return_m")  # fmt: skip
+    return {k: report[k] for k in keys}
 
 
 def restore_run(run: Path, cfg: PickPlaceConfig, which: str = "latest", demo=None):

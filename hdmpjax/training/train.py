@@ -108,12 +108,44 @@ class TrainConfig:
 
 
 @struct.dataclass
+class KeptPolicy:
+    """The actors with the best greedy return seen in training (one seed): a conservative
+    choice whose floor is the pre-trained policy, since the first iteration's greedy episode
+    runs the pre-trained actors. ``iteration`` is the iteration whose greedy episode measured
+    ``eval_return`` (those actors had ``iteration`` rounds of updates)."""
+
+    sub_actor: dict
+    meta_actor: dict
+    eval_return: Array
+    iteration: Array
+
+
+@struct.dataclass
 class TrainState:
     agent: AgentState
     sub_buffer: replay.BufferState
     meta_buffer: replay.BufferState
     key: Array
     iteration: Array
+    kept: KeptPolicy
+
+
+def kept_states(ts: TrainState) -> TrainState:
+    """``ts`` with both actors set to the kept ones (``KeptPolicy``; batched states work)."""
+    agent = ts.agent
+    return ts.replace(
+        agent=agent.replace(
+            sub=agent.sub.replace(actor=ts.kept.sub_actor),
+            meta=agent.meta.replace(actor=ts.kept.meta_actor),
+        )
+    )
+
+
+def keep_better(kept: KeptPolicy, agent: AgentState, eval_return: Array, iteration) -> KeptPolicy:
+    """``kept``, or ``agent``'s actors if their greedy return is higher (a NaN never is)."""
+    better = eval_return > kept.eval_return
+    candidate = KeptPolicy(agent.sub.actor, agent.meta.actor, eval_return, iteration)
+    return jax.tree_util.tree_map(lambda new, old: jnp.where(better, new, old), candidate, kept)
 
 
 class Trainer(NamedTuple):
@@ -205,6 +237,9 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
             meta_buffer=replay.init(one(meta_tr), cfg.meta_buffer),
             key=key,
             iteration=jnp.zeros((), jnp.int32),
+            kept=KeptPolicy(
+                state.sub.actor, state.meta.actor, jnp.asarray(-jnp.inf), jnp.zeros((), jnp.int32)
+            ),
         )
         return ts, pretrained
 
@@ -259,6 +294,7 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
             meta_buffer=meta_buffer,
             key=key,
             iteration=ts.iteration + 1,
+            kept=keep_better(ts.kept, ts.agent, metrics["eval_return"], ts.iteration),
         )
         return new, metrics
 
