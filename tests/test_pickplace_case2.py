@@ -22,7 +22,7 @@ def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
     physics (the DMP's output is the pose): the MJX pipeline is case 1's test, and this one
     then costs seconds after pre-training instead of ~5 minutes of MJX on 2 cores."""
     out = tmp_path / "pp2"
-    overrides = [*CPU, "physics=False"]
+    overrides = [*CPU, "physics=False", "train.actor_delay=0"]  # the actors move once
     cli.main(
         ["train", "pickplace_case2", "--out", str(out), *sum((["--set", s] for s in overrides), [])]
     )
@@ -42,8 +42,12 @@ def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
     report = json.loads((out / "eval.json").read_text())
     assert report["eval_episodes"] == 1 and report["grasp_dist_m"] < 0.04
     # without physics the episodes are deterministic: eval repeats the summary's policies, the
-    # kept one (the run's result) by default and the last iterate with --policy final
+    # kept one (the run's result: the pre-trained actors or, by check_last, the once-updated
+    # ones) by default and the last iterate with --policy final
+    assert summary["kept_iteration_per_seed"][0] in (0, 1)
     assert report["policy"] == "kept" and report["return"] == pytest.approx(summary["return"])
+    chosen = "final_iterate" if summary["kept_iteration_per_seed"][0] else "pretrained_eval"
+    assert summary["return"] == pytest.approx(summary[chosen]["return"])
     cli.main(["eval", str(out), "--episodes", "1", "--policy", "final"])
     final = json.loads((out / "eval.json").read_text())
     assert final["return"] == pytest.approx(summary["final_iterate"]["return"])

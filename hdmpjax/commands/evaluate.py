@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> None:
         )
     from hdmpjax.training.pickplace import evaluate_policy, restore_run
 
-    cfg = dataclasses.replace(cfg, eval_episodes=args.episodes)
+    run_cfg, cfg = cfg, dataclasses.replace(cfg, eval_episodes=args.episodes)
     print(f"restoring {args.run} and compiling its evaluation ({args.episodes} episodes per seed)",
           flush=True)  # fmt: skip
     try:
@@ -60,10 +60,11 @@ def main(argv: list[str] | None = None) -> None:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
     policy = args.policy or cfg.policy
-    if policy == "kept":
+    if policy == "kept":  # with the run's own check of the last actors (check_last)
+        from hdmpjax.training.pickplace import check_last
         from hdmpjax.training.train import kept_states
 
-        states = kept_states(states)
+        states = kept_states(check_last(run_cfg, evaluate, states))
     report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, args.seed)
     report["seed"] = args.seed
     report["checkpoint"] = args.checkpoint

@@ -36,7 +36,7 @@ from hdmpjax.training.runner import (
     train_chunks,
     trained_iterations,
 )
-from hdmpjax.training.train import TrainConfig, kept_states
+from hdmpjax.training.train import TrainConfig, keep_better, kept_states
 
 CASES = {
     1: (tuple(ur3_demos.OBJECT_CASE1), float(ur3_demos.CASE1_YAW)),
@@ -205,6 +205,7 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
     seed = cfg.seed + 10_000  # every policy below on the same episodes (paired)
     final, first = evaluate_policy(cfg, evaluate, metrics_fn, states, seed)
     if cfg.policy == "kept":
+        states = check_last(cfg, evaluate, states)
         report, first = evaluate_policy(cfg, evaluate, metrics_fn, kept_states(states), seed)
         beside = {"final_iterate": summary_keys(final)}
     else:  # the best checkpoint: what the kept policy is, at chunk granularity
@@ -284,6 +285,20 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
         "nonfinite_episodes": int(np.sum(outcome["nonfinite"])),
     }
     return report, first
+
+
+def check_last(cfg: PickPlaceConfig, evaluate, states):
+    """``states`` whose kept policy has the last actors as one more candidate. Training checks
+    an iterate's greedy return in the next iteration's batch, so the last one is unchecked; here
+    it is measured on ``eval_episodes`` greedy episodes per seed of their own (keys apart from the
+    evaluation's) and kept per seed where its mean return beats the kept one. Deterministic in
+    ``states``: ``hdmpjax eval`` repeats the choice on the restored checkpoint."""
+    n = cfg.eval_episodes
+    keys = jax.random.split(jax.random.PRNGKey(cfg.seed + 30_000), cfg.seeds * n)
+    episodes = evaluate(states, keys.reshape(cfg.seeds, n, -1))
+    returns = jnp.mean(jnp.sum(episodes.extrinsic, axis=-1), axis=-1)
+    kept = jax.vmap(keep_better)(states.kept, states.agent, returns, states.iteration)
+    return states.replace(kept=kept)
 
 
 def pretrained_states(states):

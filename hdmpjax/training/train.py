@@ -111,8 +111,9 @@ class TrainConfig:
 class KeptPolicy:
     """The actors with the best greedy return seen in training (one seed): a conservative
     choice whose floor is the pre-trained policy, since the first iteration's greedy episode
-    runs the pre-trained actors. ``iteration`` is the iteration whose greedy episode measured
-    ``eval_return`` (those actors had ``iteration`` rounds of updates)."""
+    runs the pre-trained actors. Iteration i's greedy episode checks the actors after i rounds
+    of updates; ``iteration`` is that i for the kept ones (the last iterate, which no iteration
+    checks, is a candidate by ``training.pickplace.check_last``)."""
 
     sub_actor: dict
     meta_actor: dict
