@@ -204,9 +204,14 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
     trained = trained_iterations(states, cfg.train.actor_delay)
     seed = cfg.seed + 10_000  # every policy below on the same episodes (paired)
     final, first = evaluate_policy(cfg, evaluate, metrics_fn, states, seed)
+    before, first_before = final, first  # actors that never moved are the pre-trained policy
+    if trained["actor_iterations"]:
+        pre_states = pretrained_states(states)
+        before, first_before = evaluate_policy(cfg, evaluate, metrics_fn, pre_states, seed)
     if cfg.policy == "kept":
-        states = check_last(cfg, evaluate, states)
-        report, first = evaluate_policy(cfg, evaluate, metrics_fn, kept_states(states), seed)
+        states = check_last(cfg, evaluate, states) if trained["actor_iterations"] else states
+        report, first = kept_report(cfg, evaluate, metrics_fn, states, seed, (final, first),
+                                    (before, first_before))  # fmt: skip
         beside = {"final_iterate": summary_keys(final)}
     else:  # the best checkpoint: what the kept policy is, at chunk granularity
         report = final
@@ -214,9 +219,6 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
         beside = {
             "best_checkpoint": evaluate_best(cfg, out, evaluate, metrics_fn, states, final, done)
         }
-    before = final  # actors that never moved are the pre-trained policy
-    if trained["actor_iterations"]:
-        before, _ = evaluate_policy(cfg, evaluate, metrics_fn, pretrained_states(states), seed)
     kept_iteration = np.asarray(jax.device_get(states.kept.iteration)).tolist()
     pre = jax.device_get(pre)
     summary = {
@@ -285,6 +287,19 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
         "nonfinite_episodes": int(np.sum(outcome["nonfinite"])),
     }
     return report, first
+
+
+def kept_report(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: int, final, before):
+    """``evaluate_policy`` of the kept policy; ``final`` or ``before`` (each ``(report, first)``
+    on the same episodes) when every seed kept the last or the pre-trained actors (those of an
+    iteration at most ``train.actor_delay``, before any actor update), saving an evaluation."""
+    kept = np.asarray(jax.device_get(states.kept.iteration)).reshape(-1)
+    done = np.asarray(jax.device_get(states.iteration)).reshape(-1)
+    if np.all(kept == done):
+        return final
+    if np.all(kept <= cfg.train.actor_delay):
+        return before
+    return evaluate_policy(cfg, evaluate, metrics_fn, kept_states(states), seed)
 
 
 def check_last(cfg: PickPlaceConfig, evaluate, states):
