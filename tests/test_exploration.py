@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hdmpjax.demo.generators import viapoint_line
+from hdmpjax.rl.hierarchical import AgentState
 from hdmpjax.rl.networks import init_actor
 from hdmpjax.training.builder import build
 from hdmpjax.training.train import make_trainer
@@ -37,16 +38,33 @@ def _agent(split: bool, greedy_tail: bool = True, **hierarchy):
     return cfg, demo, agent, sub, meta
 
 
+def _reward(t, x, xd, info):
+    return {"r": -jnp.sum(xd**2)}
+
+
+def _untrained(agent, sub, meta) -> AgentState:
+    """The pre-trained actors with empty critics (enough to run episodes)."""
+    empty = {"params": {}}
+    return AgentState(sub=agent.sub.init(sub, empty), meta=agent.meta.init(meta, empty))
+
+
+def _one_chunk(split: bool, greedy_tail: bool = True, **hierarchy):
+    """The training state after one one-iteration chunk of ``_agent``'s trainer."""
+    cfg, demo, agent, sub, meta = _agent(split, greedy_tail, **hierarchy)
+    metrics = lambda episode: {"end": episode.positions[-1, 0]}  # noqa: E731
+    x0 = jnp.asarray(demo[0], jnp.float32)
+    cfg_train = dataclasses.replace(cfg.train, iterations_per_chunk=1)
+    trainer = make_trainer(agent, _reward, metrics, x0, cfg_train)
+    ts, _ = jax.jit(trainer.init)(jax.random.PRNGKey(0), sub, meta)
+    return jax.jit(trainer.chunk)(ts)[0]
+
+
 def test_goal_noise_of_one_option_leaves_the_rest_of_the_episode_greedy():
     cfg, demo, agent, sub, meta = _agent(True)
-    empty = {"params": {}}
-    from hdmpjax.rl.hierarchical import AgentState
-
-    state = AgentState(sub=agent.sub.init(sub, empty), meta=agent.meta.init(meta, empty))
-    reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2)}  # noqa: E731
+    state = _untrained(agent, sub, meta)
     x0, key = jnp.asarray(demo[0], jnp.float32), jax.random.PRNGKey(3)
-    greedy = agent.episode(state, reward, x0, key, 0.0)
-    second = agent.episode(state, reward, x0, key, jnp.asarray([0.0, 1.0, 0.0, 0.0]))
+    greedy = agent.episode(state, _reward, x0, key, 0.0)
+    second = agent.episode(state, _reward, x0, key, jnp.asarray([0.0, 1.0, 0.0, 0.0]))
     moved = np.linalg.norm(np.asarray(second.goals - greedy.goals), axis=-1)
     assert moved[0] == 0.0 and moved[1] > 1e-3 and moved[2] == 0.0  # only option 1's goal
     start = cfg.task.segment_ends[0]
@@ -57,14 +75,7 @@ def test_split_exploration_feeds_the_meta_buffer_from_half_the_episodes_only():
     # 6 episodes of 3 options; split: episodes 0-2 move the goal of option 0, 1, 2, and with the
     # greedy tail each feeds its moved option and the later ones only (3 + 2 + 1 transitions)
     for split, tail, expected in ((False, True, 6 * 3), (True, False, 3 * 3), (True, True, 6)):
-        cfg, demo, agent, sub, meta = _agent(split, tail)
-        reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2)}  # noqa: E731
-        metrics = lambda episode: {"end": episode.positions[-1, 0]}  # noqa: E731
-        x0 = jnp.asarray(demo[0], jnp.float32)
-        cfg_train = dataclasses.replace(cfg.train, iterations_per_chunk=1)
-        trainer = make_trainer(agent, reward, metrics, x0, cfg_train)
-        ts, _ = jax.jit(trainer.init)(jax.random.PRNGKey(0), sub, meta)
-        ts, _ = jax.jit(trainer.chunk)(ts)
+        ts = _one_chunk(split, tail)
         assert int(ts.meta_buffer.size) == expected  # 3 options per episode
         if split:  # Monte-Carlo option returns: stored with discount 0
             assert np.all(np.asarray(ts.meta_buffer.data.discount[:expected]) == 0.0)
@@ -75,19 +86,15 @@ def test_split_exploration_feeds_the_meta_buffer_from_half_the_episodes_only():
 
 
 def test_noise_groups_move_their_options_together_and_feed_from_the_groups_first_option():
-    from hdmpjax.rl.hierarchical import AgentState
-
     def offsets(groups):
         # goal offsets from greedy when only option 1 explores, and when only option 2 does:
         # either way the options before it are greedy, so the offset is that option's draw
         cfg, demo, agent, sub, meta = _agent(True, noise_groups=groups, option_noise=(1, 1, 2))
-        empty = {"params": {}}
-        state = AgentState(sub=agent.sub.init(sub, empty), meta=agent.meta.init(meta, empty))
-        reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2)}  # noqa: E731
+        state = _untrained(agent, sub, meta)
         x0, key = jnp.asarray(demo[0], jnp.float32), jax.random.PRNGKey(3)
-        greedy = agent.episode(state, reward, x0, key, 0.0).goals
-        first = agent.episode(state, reward, x0, key, jnp.asarray([0.0, 1.0, 0.0, 0.0])).goals
-        second = agent.episode(state, reward, x0, key, jnp.asarray([0.0, 0.0, 1.0, 0.0])).goals
+        greedy = agent.episode(state, _reward, x0, key, 0.0).goals
+        first = agent.episode(state, _reward, x0, key, jnp.asarray([0.0, 1.0, 0.0, 0.0])).goals
+        second = agent.episode(state, _reward, x0, key, jnp.asarray([0.0, 0.0, 1.0, 0.0])).goals
         return np.asarray(first - greedy)[1], np.asarray(second - greedy)[2]
 
     first, second = offsets((0, 1, 1))
@@ -98,15 +105,7 @@ def test_noise_groups_move_their_options_together_and_feed_from_the_groups_first
 
     # 6 episodes take the groups {0}, {1, 2} in turn: the meta-exploring episodes 0-2 move
     # option 0 | options 1 and 2 | option 0 and, with the greedy tail, store 3 + 2 + 3
-    cfg, demo, agent, sub, meta = _agent(True, noise_groups=(0, 1, 1))
-    reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2)}  # noqa: E731
-    metrics = lambda episode: {"end": episode.positions[-1, 0]}  # noqa: E731
-    x0 = jnp.asarray(demo[0], jnp.float32)
-    cfg_train = dataclasses.replace(cfg.train, iterations_per_chunk=1)
-    trainer = make_trainer(agent, reward, metrics, x0, cfg_train)
-    ts, _ = jax.jit(trainer.init)(jax.random.PRNGKey(0), sub, meta)
-    ts, _ = jax.jit(trainer.chunk)(ts)
-    assert int(ts.meta_buffer.size) == 3 + 2 + 3
+    assert int(_one_chunk(True, noise_groups=(0, 1, 1)).meta_buffer.size) == 3 + 2 + 3
 
 
 @pytest.mark.parametrize("name", ["option_noise", "option_prior", "noise_groups"])
