@@ -97,8 +97,9 @@ class HierarchyConfig:
     take the groups in turn), and their goals get one shared draw (times each option's
     ``option_noise``). With ``greedy_tail`` such an episode feeds the options from the group's
     first one on: the first one's return-to-go then carries the others' offset, the same as its
-    own, a function of its goal alone. Pick-and-place's shortcut moves its two via-points
-    together (docs/BENCHMARKS.md, "the via-points explored together")."""
+    own, a function of its goal alone. Pick-and-place's shortcut moves its two via-points at
+    once; grouping them, ``(0, 1, 1, 2, 3)``, was measured and made the path longer, so it is not
+    a default (docs/BENCHMARKS.md, "the via-points explored together")."""
     meta_dims: int = -1
     """How many leading goal dimensions the meta-controller picks (-1: all). The others are the
     demonstration's option goals: with 3, the pick-and-place meta picks goal positions only, as
