@@ -12,7 +12,10 @@ from hdmpjax.training.train import kept_states, make_trainer
 
 def test_kept_actors_are_those_of_the_best_greedy_return_and_reproduce_it():
     cfg, demo, agent, sub, meta = _agent(False)
-    reward = lambda t, x, xd, info: {"r": -jnp.sum(xd**2) - jnp.sum((x - demo[-1]) ** 2)}  # noqa: E731
+
+    def reward(t, x, xd, info):  # speed and distance to the demo's end
+        return {"r": -jnp.sum(xd**2) - jnp.sum((x - demo[-1]) ** 2)}
+
     metrics = lambda episode: {"end": episode.positions[-1, 0]}  # noqa: E731
     x0 = jnp.asarray(demo[0], jnp.float32)
     train = dataclasses.replace(cfg.train, iterations_per_chunk=6, actor_delay=1, sub_updates=8)

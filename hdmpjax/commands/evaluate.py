@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
     policy = args.policy or cfg.policy
     if policy == "kept":  # with the run's own check of the last actors (check_last)
-        from hdmpjax.training.pickplace import check_last
+        from hdmpjax.training.pickplace_eval import check_last
         from hdmpjax.training.train import kept_states
 
         states = kept_states(check_last(run_cfg, evaluate, states))

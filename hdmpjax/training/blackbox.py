@@ -3,10 +3,11 @@
 They search what the HRL's two controllers act on, the options' goal positions and their
 forcing terms' RBF weights (``rl.rbf_options``), from the demo's fit, with the same MJX env,
 reward (eq. 7), episode budget (``train.num_envs`` episodes per iteration, ``train.iterations``
-iterations, ``cfg.seeds`` seeds vmapped) and evaluation (``training.pickplace.evaluate_policy``
-on the same keys) as ``pickplace``. Each iteration runs the population and one greedy lane (the
-mean, no noise) in one vmapped batch, then the update (``rl.blackbox``); the greedy lane's
-metrics are those of the mean the iteration starts from.
+iterations, ``cfg.seeds`` seeds vmapped) and evaluation
+(``training.pickplace_eval.evaluate_policy`` on the same keys) as ``pickplace``. Each iteration
+runs the population and one greedy lane (the mean, no noise) in one vmapped batch, then the
+update (``rl.blackbox``); the greedy lane's metrics are those of the mean the iteration starts
+from.
 
 Measured without physics (CPU, eq. 7 in cm, 2 seeds, docs/BASELINES_CPU.md): with one 1 cm goal
 std, weight std 0.1 and the 'unscaled' DMP (512 episodes x 30 iterations) theta0's greedy return
@@ -43,7 +44,8 @@ from hdmpjax.tasks.ur3_plant import UR3PosePlant
 from hdmpjax.training import rundir
 from hdmpjax.training.builder import DMPConfig
 from hdmpjax.training.logging import CSVLog
-from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config, evaluate_policy
+from hdmpjax.training.pickplace_config import PickPlaceConfig, demonstration, env_config
+from hdmpjax.training.pickplace_eval import evaluate_policy
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
 from hdmpjax.training.train import TrainConfig
 

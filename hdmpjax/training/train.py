@@ -113,7 +113,7 @@ class KeptPolicy:
     choice whose floor is the pre-trained policy, since the first iteration's greedy episode
     runs the pre-trained actors. Iteration i's greedy episode checks the actors after i rounds
     of updates; ``iteration`` is that i for the kept ones (the last iterate, which no iteration
-    checks, is a candidate by ``training.pickplace.check_last``)."""
+    checks, is a candidate by ``training.pickplace_eval.check_last``)."""
 
     sub_actor: dict
     meta_actor: dict

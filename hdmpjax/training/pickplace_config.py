@@ -1,0 +1,125 @@
+"""The pick-and-place experiments' configuration (paper V-C, cases 1 and 2): the task, the
+scene with the object where the case puts it, the learners' settings, and the generated
+demonstration. The run is ``training.pickplace``, its evaluation ``training.pickplace_eval``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from hdmpjax.demo import ur3_demos
+from hdmpjax.envs.ur3_pickplace import SceneConfig
+from hdmpjax.rl.ddpg import DDPGConfig
+from hdmpjax.rl.hierarchical import HierarchyConfig
+from hdmpjax.tasks.pickplace import PickPlaceTask
+from hdmpjax.tasks.ur3_plant import pose_reference
+from hdmpjax.training.builder import DMPConfig, HRLConfig
+from hdmpjax.training.train import TrainConfig
+
+CASES = {
+    1: (tuple(ur3_demos.OBJECT_CASE1), float(ur3_demos.CASE1_YAW)),
+    2: (tuple(ur3_demos.OBJECT_CASE2), float(ur3_demos.CASE2_YAW)),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class PickPlaceConfig(HRLConfig):
+    """``pickplace`` (case 1) and ``pickplace_case2``; the training budget is a GPU one."""
+
+    case: int = 1
+    """1: the horizontal/vertical demo; 2: the same with the object moved (paper V-C)."""
+    physics: bool = True
+    """Track the DMP with the UR3 in MJX. False: the DMP's output is the pose, the object counts
+    as held (G = 0) and success is not measured (NaN); a fast CPU study of eq. 7's path and
+    goal terms only, not a result."""
+    env: SceneConfig = SceneConfig(object_pos=None, object_noise=0.005, max_contact_points=16)
+    """The UR3 scene (``hdmpjax.envs.SceneConfig``): the object's start ``env.object_pos``
+    (before its noise; the case's when None), whose uniform xy noise ``env.object_noise``
+    (half-width 5 mm, in training and evaluation) and the MJX contact cap 16, which keeps the
+    open-loop placement and the friction grasp (docs/PHYSICS.md) at 1.7x the uncapped step rate
+    on the GPU. A user's demo (``--demo``) must grasp at ``env.object_pos``; the generated one
+    is made for it."""
+    eval_episodes: int = 32
+    """Greedy evaluation episodes per seed after training (new PRNG keys)."""
+    policy: str = "kept"
+    """The policy a run reports as its result: ``kept``, per seed the actors with the best
+    greedy return seen in training (``train.KeptPolicy``: the pre-trained policy is the floor, a
+    conservative update), or ``final``, the last iterate. The summary reports beside it, on the
+    same new episodes, the last iterate (``final_iterate``) or, with ``final``, the best
+    checkpoint, and the pre-trained policy (``pretrained_eval``)."""
+    pretrain_iters: int = 100_000
+    """Adam steps of actor pre-training: the 1350-step, 7-D demo needs more than the via-point's
+    20k (at 20k the pre-trained DMP was up to 2 cm off; at 100k 1.9 cm max, the grasp 6 mm)."""
+    task: PickPlaceTask = PickPlaceTask()
+    dmp: DMPConfig = DMPConfig(formulation="rotated")
+    """``rotated``: f turned and stretched with the option's displacement, so that goals moved
+    towards the shortcut shorten the path (under ``unscaled`` every such move lengthened it;
+    docs/BENCHMARKS.md, the landscape study)."""
+    goal_margin: float = 0.05
+    hierarchy: HierarchyConfig = HierarchyConfig(
+        sub_noise=0.1,
+        meta_noise=0.01,
+        meta_dims=3,
+        meta_monte_carlo=True,
+        split_exploration=True,
+        option_noise=(1.0, 3.0, 3.0, 1.0, 1.0),
+    )
+    """The meta-controller picks goal positions (as the paper's V-C meta does); its critic learns
+    from Monte-Carlo option returns of episodes that move one goal with the rest greedy (see
+    ``HierarchyConfig``). With TD targets and both levels exploring at once its goal gradient
+    was 100-1000x off eq. 7's pull (docs/BENCHMARKS.md). The via-points (options
+    2 and 3) explore 3 cm, the goals that eq. 7 ties to points 1 cm."""
+    sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
+    meta: DDPGConfig = DDPGConfig(
+        actor_lr=3e-4, batch_size=64, prior_weight=20.0, normalize_q=True, residual_critic=True
+    )
+    """Both actors are held near their pre-trained outputs, with the Q term scaled by 1/mean|Q|
+    (TD3+BC): a dropped object costs 50 per second of G(t) against returns of -36, and with the
+    unscaled term one such exploring episode made the meta critic's Q jump and the grasp goal
+    move 6-24 cm. The meta-critic sees the goal as its offset from the pre-trained one
+    (``residual_critic``: standardised by the centimetre exploration, not by the goals' spread
+    over the options), and prior 20 holds the grasp and release goals while the critic's
+    gradient moves them (prior 5: a larger first-update dip; CPU study in docs/BENCHMARKS.md)."""
+    train: TrainConfig = TrainConfig(
+        num_envs=128,
+        iterations=30,
+        iterations_per_chunk=5,
+        sub_updates=64,
+        meta_updates=32,
+        actor_delay=5,
+        sub_buffer=700_000,
+        meta_buffer=1_600,
+        time_limit_s=420.0,
+    )
+    """128 episodes per iteration and seed (5 seeds: 640 in one batch), 30 iterations, within
+    420 s of pre-training + compile + training on one H100, so the whole run with its
+    evaluation ends within 10 minutes. The meta buffer holds the last 5 iterations' option
+    returns (64 meta episodes x 5 options each): Monte-Carlo returns of older greedy policies
+    go stale."""
+
+
+def object_position(cfg: PickPlaceConfig) -> tuple[float, float, float]:
+    """Where the object starts (before its noise): ``cfg.env.object_pos`` or the case's."""
+    if cfg.case not in CASES:
+        raise ValueError(f"unknown case {cfg.case}; choose from {sorted(CASES)}")
+    pos = cfg.env.object_pos
+    if pos is None:
+        return CASES[cfg.case][0]
+    if len(pos) != 3 or not np.all(np.isfinite(pos)):
+        raise ValueError(f"env.object_pos must be 3 finite numbers [m], got {pos}")
+    return tuple(float(v) for v in pos)
+
+
+def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
+    """The generated (T + 1, 7) demonstration (x, y, z, q1, q2, q3, e) at 125 Hz of the case
+    (with the object at ``object_position(cfg)``)."""
+    obj = object_position(cfg)
+    demo = ur3_demos.pick_and_place(obj, cfg.demo_seed, yaw=CASES[cfg.case][1])
+    return np.asarray(pose_reference(demo.position, demo.orientation, demo.gripper), np.float64)
+
+
+def env_config(cfg: PickPlaceConfig) -> SceneConfig:
+    """``cfg.env`` with the object where the case (or ``env.object_pos``) puts it."""
+    return dataclasses.replace(cfg.env, object_pos=object_position(cfg))

@@ -1,0 +1,127 @@
+"""Evaluation of pick-and-place policies on new episodes, paired: the last iterate, the kept
+policy (``train.KeptPolicy``, with the last iterate checked by ``check_last``), the pre-trained
+policy and the best checkpoint, each on the same evaluation episodes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hdmpjax.envs.ur3_pickplace import object_start
+from hdmpjax.training import checkpoint
+from hdmpjax.training.pickplace_config import PickPlaceConfig, env_config
+from hdmpjax.training.train import keep_better, kept_states
+
+
+def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: int):
+    """The greedy policy of every seed on ``cfg.eval_episodes`` new episodes (object start noise
+    drawn from ``seed``): success rate, path length, tracking error and reward terms; and of each
+    seed's first episode the measured and the reference 7-D paths and the object's start."""
+    n = cfg.eval_episodes
+    keys = jax.random.split(jax.random.PRNGKey(seed), cfg.seeds * n).reshape(cfg.seeds, n, -1)
+    episodes = evaluate(states, keys)
+    # HierarchicalAgent.start resets the plant with the second half of the episode key; the
+    # starts come without a model (an eager vmap(env.reset) ran MJX forward op by op: minutes)
+    plant_keys = jax.vmap(lambda k: jax.random.split(k)[1])(keys[:, 0])
+    starts = jax.vmap(lambda k: object_start(env_config(cfg), k))(plant_keys)
+    first = {
+        "learned": np.asarray(jax.device_get(episodes.positions[:, 0])),
+        "learned_reference": np.asarray(jax.device_get(episodes.references[:, 0])),
+        "learned_object_start": np.asarray(jax.device_get(starts)),
+    }
+    outcome = jax.device_get(jax.vmap(jax.vmap(metrics_fn))(episodes))
+    gap = episodes.positions[..., :3] - episodes.references[..., :3]
+    tracking = np.linalg.norm(np.asarray(jax.device_get(gap)), axis=-1)
+    terms = jax.device_get(episodes.reward_terms)
+    returns = np.sum(np.asarray(jax.device_get(episodes.extrinsic)), -1)
+    success = np.asarray(outcome["success"])
+    report = {
+        "success_rate": float(success.mean()),
+        "success_rate_per_seed": success.mean(axis=1).tolist(),
+        "eval_episodes": int(success.size),
+        "learned_path_length_m": float(np.mean(outcome["path_length"])),
+        "learned_path_length_per_seed_m": np.mean(outcome["path_length"], axis=1).tolist(),
+        "grasp_dist_m": float(np.mean(outcome["grasp_dist"])),
+        "release_dist_m": float(np.mean(outcome["release_dist"])),
+        "tracking_error_mean_m": float(tracking.mean()),
+        "tracking_error_max_m": float(tracking.max()),
+        "reward_terms": {k: float(np.mean(v)) for k, v in terms.items()},
+        "return": float(np.mean(returns)),
+        "return_per_seed": np.mean(returns, axis=1).tolist(),
+        "return_m": float(np.mean(outcome["return_m"])),
+        "return_m_per_seed": np.mean(outcome["return_m"], axis=1).tolist(),
+        "nonfinite_episodes": int(np.sum(outcome["nonfinite"])),
+    }
+    return report, first
+
+
+def kept_report(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: int, final, before):
+    """``evaluate_policy`` of the kept policy; ``final`` or ``before`` (each ``(report, first)``
+    on the same episodes) when every seed kept the last or the pre-trained actors (those of an
+    iteration at most ``train.actor_delay``, before any actor update), saving an evaluation."""
+    kept = np.asarray(jax.device_get(states.kept.iteration)).reshape(-1)
+    done = np.asarray(jax.device_get(states.iteration)).reshape(-1)
+    if np.all(kept == done):
+        return final
+    if np.all(kept <= cfg.train.actor_delay):
+        return before
+    return evaluate_policy(cfg, evaluate, metrics_fn, kept_states(states), seed)
+
+
+def check_last(cfg: PickPlaceConfig, evaluate, states):
+    """``states`` whose kept policy has the last actors as one more candidate. Training checks
+    an iterate's greedy return in the next iteration's batch, so the last one is unchecked; here
+    it is measured on ``eval_episodes`` greedy episodes per seed of their own (keys apart from the
+    evaluation's) and kept per seed where its mean return beats the kept one. Deterministic in
+    ``states``: ``hdmpjax eval`` repeats the choice on the restored checkpoint."""
+    n = cfg.eval_episodes
+    keys = jax.random.split(jax.random.PRNGKey(cfg.seed + 30_000), cfg.seeds * n)
+    episodes = evaluate(states, keys.reshape(cfg.seeds, n, -1))
+    returns = jnp.mean(jnp.sum(episodes.extrinsic, axis=-1), axis=-1)
+    kept = jax.vmap(keep_better)(states.kept, states.agent, returns, states.iteration)
+    return states.replace(kept=kept)
+
+
+def pretrained_states(states):
+    """``states`` with both actors set back to their pre-trained parameters (``prior_actor``):
+    the pre-trained policy, evaluated on the same episodes as the trained one (paired)."""
+    agent = states.agent
+    return states.replace(
+        agent=agent.replace(
+            sub=agent.sub.replace(actor=agent.sub.prior_actor),
+            meta=agent.meta.replace(actor=agent.meta.prior_actor),
+        )
+    )
+
+
+def evaluate_best(
+    cfg: PickPlaceConfig, out: Path, evaluate, metrics_fn, like, final=None, done: int = -1
+) -> dict:
+    """The best ``hrl`` checkpoint (best greedy return seen in training) on the same evaluation
+    episodes as the final parameters: the final ones come one actor update after any greedy
+    check, so a run can hold the task in every logged iteration and still lose it at the end.
+    When the best checkpoint is the final one (its step is ``done``), ``final``'s report is
+    reused: the same parameters on the same episodes."""
+    directory = out / "checkpoints" / "hrl"
+    step = checkpoint.best_step(directory)
+    if step is None:
+        return {}
+    if step == done and final is not None:
+        report = final
+    else:
+        states = checkpoint.restore(directory, like, step)
+        report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, cfg.seed + 10_000)
+    return {"iteration": step, **summary_keys(report)}
+
+
+def summary_keys(report: dict) -> dict:
+    """The headline entries of an ``evaluate_policy`` report (for the policies beside the
+    result)."""
+    keys = ("success_rate", "success_rate_per_seed", "learned_path_length_m",
+            "learned_path_length_per_seed_m", "grasp_dist_m", "release_dist_m", "return",
+            "return_per_seed", "return_m")  # fmt: skip
+    return {k: report[k] for k in keys}
