@@ -47,7 +47,8 @@ def main(argv: list[str] | None = None) -> None:
             f"error: eval restores pick-and-place runs; a {experiment.name} run's final greedy "
             f"evaluation is in its summary.json (deterministic episodes: a re-run repeats it)"
         )
-    from hdmpjax.training.pickplace import evaluate_policy, restore_run
+    from hdmpjax.training.pickplace import restore_run
+    from hdmpjax.training.pickplace_eval import check_last, evaluate_policy
 
     run_cfg, cfg = cfg, dataclasses.replace(cfg, eval_episodes=args.episodes)
     print(f"restoring {args.run} and compiling its evaluation ({args.episodes} episodes per seed)",
@@ -61,7 +62,6 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
     policy = args.policy or cfg.policy
     if policy == "kept":  # with the run's own check of the last actors (check_last)
-        from hdmpjax.training.pickplace_eval import check_last
         from hdmpjax.training.train import kept_states
 
         states = kept_states(check_last(run_cfg, evaluate, states))

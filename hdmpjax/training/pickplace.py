@@ -56,7 +56,6 @@ __all__ = [
     "check_budget",
     "demonstration",
     "env_config",
-    "evaluate_policy",
     "make_pickplace",
     "object_position",
     "restore_run",

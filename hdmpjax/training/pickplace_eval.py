@@ -14,7 +14,7 @@ import numpy as np
 from hdmpjax.envs.ur3_pickplace import object_start
 from hdmpjax.training import checkpoint
 from hdmpjax.training.pickplace_config import PickPlaceConfig, env_config
-from hdmpjax.training.train import keep_better, kept_states
+from hdmpjax.training.train import keep_better, kept_states, with_actors
 
 
 def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: int):
@@ -89,13 +89,7 @@ def check_last(cfg: PickPlaceConfig, evaluate, states):
 def pretrained_states(states):
     """``states`` with both actors set back to their pre-trained parameters (``prior_actor``):
     the pre-trained policy, evaluated on the same episodes as the trained one (paired)."""
-    agent = states.agent
-    return states.replace(
-        agent=agent.replace(
-            sub=agent.sub.replace(actor=agent.sub.prior_actor),
-            meta=agent.meta.replace(actor=agent.meta.prior_actor),
-        )
-    )
+    return with_actors(states, states.agent.sub.prior_actor, states.agent.meta.prior_actor)
 
 
 def evaluate_best(

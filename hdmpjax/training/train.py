@@ -131,15 +131,19 @@ class TrainState:
     kept: KeptPolicy
 
 
-def kept_states(ts: TrainState) -> TrainState:
-    """``ts`` with both actors set to the kept ones (``KeptPolicy``; batched states work)."""
+def with_actors(ts: TrainState, sub_actor: dict, meta_actor: dict) -> TrainState:
+    """``ts`` with both controllers' actors replaced (batched states work)."""
     agent = ts.agent
     return ts.replace(
         agent=agent.replace(
-            sub=agent.sub.replace(actor=ts.kept.sub_actor),
-            meta=agent.meta.replace(actor=ts.kept.meta_actor),
+            sub=agent.sub.replace(actor=sub_actor), meta=agent.meta.replace(actor=meta_actor)
         )
     )
+
+
+def kept_states(ts: TrainState) -> TrainState:
+    """``ts`` with both actors set to the kept ones (``KeptPolicy``)."""
+    return with_actors(ts, ts.kept.sub_actor, ts.kept.meta_actor)
 
 
 def keep_better(kept: KeptPolicy, agent: AgentState, eval_return: Array, iteration) -> KeptPolicy:
