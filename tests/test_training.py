@@ -124,8 +124,12 @@ def test_truncated_newest_checkpoint_falls_back_to_the_previous_one(tmp_path, ca
 def test_checkpoint_of_another_structure_or_all_truncated_is_named(tmp_path):
     tree = {"a": np.arange(6.0).reshape(2, 3)}
     checkpoint.save(tmp_path / "ck", 1, tree)
-    with pytest.raises(checkpoint.CheckpointError, match="no readable checkpoint in .*step 1"):
-        checkpoint.restore(tmp_path / "ck", {"a": np.zeros((4, 4)), "z": np.zeros(2)})
+    # another version's state (a field more, as the kept policy added): named, nothing set aside
+    with pytest.raises(
+        checkpoint.StructureMismatch, match="'z' \\(1 arrays\\) that the checkpoint lacks"
+    ):
+        checkpoint.restored_step(tmp_path / "ck", {"a": np.zeros((4, 4)), "z": np.zeros(2)})
+    assert (tmp_path / "ck" / "1").is_dir()
     _truncate_arrays(tmp_path / "ck" / "1")
     with pytest.raises(checkpoint.CheckpointError, match="no readable checkpoint"):
         checkpoint.restore(tmp_path / "ck", tree)

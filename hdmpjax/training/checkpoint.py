@@ -195,6 +195,7 @@ def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int,
             except ShapeMismatch:
                 raise  # another config's run: not a damaged step to fall back from
             except Exception as err:  # orbax / tensorstore raise many types for a bad file
+                _same_structure(directory / str(step), abstract, err)
                 first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
                 errors.append(f"step {step}: {type(err).__name__}: {first}")
                 unreadable.append(step)
@@ -208,6 +209,62 @@ def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int,
 class ShapeMismatch(CheckpointError):
     """A checkpoint whose arrays have other shapes or dtypes than the state they are restored
     into (orbax would return them as saved): written with another config."""
+
+
+class StructureMismatch(ShapeMismatch):
+    """A checkpoint whose state has other fields than the one it is restored into (written by
+    another hdmpjax version, e.g. before ``train.KeptPolicy``, or another config)."""
+
+
+def _paths(tree: Any, prefix: tuple = ()) -> set[tuple[str, ...]]:
+    """The leaf paths of a saved tree's metadata (nested mappings and sequences; empty ones and
+    None, an optimiser's empty state, hold no array)."""
+    if tree is None:
+        return set()
+    if hasattr(tree, "keys"):
+        items = [(str(k), tree[k]) for k in tree.keys()]
+    elif isinstance(tree, (list, tuple)):
+        items = [(str(i), v) for i, v in enumerate(tree)]
+    else:
+        return {prefix}
+    return set().union(*(_paths(v, (*prefix, k)) for k, v in items))
+
+
+def _key(entry: Any) -> str:
+    for attr in ("name", "key", "idx"):
+        if hasattr(entry, attr):
+            return str(getattr(entry, attr))
+    return str(entry)
+
+
+def _same_structure(folder: Path, abstract: Any, err: Exception) -> None:
+    """``StructureMismatch`` naming the fields that only the checkpoint or only ``abstract``
+    has, when restoring ``folder`` failed (``err``) and the saved tree's fields differ; nothing
+    when they are the same or the step's metadata cannot be read (a damaged step)."""
+    try:
+        saved = ocp.StandardCheckpointer().metadata(folder / "default").item_metadata
+        have = _paths(saved)
+    except Exception:
+        return
+    want = {
+        tuple(_key(k) for k in path) for path, _ in jax.tree_util.tree_leaves_with_path(abstract)
+    }
+    if not have or have == want:  # unreadable metadata (a damaged step) or the same fields
+        return
+
+    def fields(paths):
+        heads = sorted({p[0] for p in paths})
+        return ", ".join(f"'{h}' ({sum(p[0] == h for p in paths)} arrays)" for h in heads)
+
+    parts = []
+    if want - have:
+        parts.append(f"this version's state has {fields(want - have)} that the checkpoint lacks")
+    if have - want:
+        parts.append(f"the checkpoint has {fields(have - want)} that this state lacks")
+    raise StructureMismatch(
+        f"{folder}: {'; '.join(parts)}: written by another hdmpjax version or config, it cannot "
+        "be restored into this one (train again, or use the version that wrote it)"
+    ) from err
 
 
 def _same_shapes(folder: Path, abstract: Any, state: Any) -> None:
