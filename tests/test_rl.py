@@ -240,3 +240,26 @@ def test_option_prior_scale_gives_each_options_meta_observation_its_factor():
     phases = jnp.exp(-alpha * jnp.array([0.0, 100.0, 250.0]) / 400.0)[:, None]
     np.testing.assert_array_equal(np.asarray(scale(phases)), [20.0, 1.0, 5.0])
     assert option_prior_scale(dataclasses.replace(hcfg, option_prior=()), alpha) is None
+
+
+def test_trust_region_holds_each_step_near_the_recent_actors_not_the_pretrained_one():
+    """Frozen critic, so every actor gradient points the same way. ``trust_weight`` pulls the
+    actor towards the target actor: with the target held (``soft_update=0``) the actor stops a
+    bounded distance away (the last 20 of 60 updates move it under a tenth as far as the first
+    20); with the target following (``soft_update=0.2``) it keeps travelling, unlike under the
+    pre-trained prior."""
+    travel = {}
+    for rho in (0.0, 0.2):
+        cfg = DDPGConfig(
+            critic_lr=0.0, actor_lr=1e-3, trust_weight=1.0, soft_update=rho, normalize_q=True
+        )
+        learner, state, tr = make_learner(cfg)
+        step = jax.jit(learner.update)
+        actions = [float(jnp.mean(learner.act(state, tr.actor_obs)))]
+        for k in jax.random.split(jax.random.PRNGKey(8), 60):
+            state, _ = step(state, tr, k)
+            actions.append(float(jnp.mean(learner.act(state, tr.actor_obs))))
+        travel[rho] = (abs(actions[20] - actions[0]), abs(actions[60] - actions[40]))
+    held, following = travel[0.0], travel[0.2]
+    assert held[1] < 0.1 * held[0], travel
+    assert following[1] > 0.3 * following[0] and following[1] > 5 * held[1], travel

@@ -68,6 +68,13 @@ class DDPGConfig:
     """Weight of a proximal term ``mean |(pi - pi_0) / out_std|^2`` that keeps the actor near its
     pre-trained policy ``pi_0`` (0: plain DPG). The critic's gradient per step is noisy; without
     the term the forcing-term actor drifted off the demonstration within a few hundred updates."""
+    trust_weight: float = 0.0
+    """Weight of a trust-region term ``mean |(pi - pi') / out_std|^2`` to the target actor
+    ``pi'`` (the Polyak average of the last ~``1 / soft_update`` actors; 0: off). Where
+    ``prior_weight`` holds the actor near the pre-trained policy, this holds each step near the
+    recent actors, whose neighbourhood the exploring episodes in the buffer cover: a goal may
+    travel far over many iterations but not leave its critic's data in one (cf. the proximal
+    steps of TRPO / PPO, Schulman et al. 2015, 2017, for a deterministic actor)."""
     normalize_q: bool = False
     """Divide the actor's Q term by the batch's mean |Q| (no gradient through it), as TD3+BC does
     (Fujimoto & Gu 2021, eq. 3: lambda = alpha / mean|Q|): the pull of the critic then no longer
@@ -213,6 +220,8 @@ class DDPG(NamedTuple):
         critic = {**state.critic, "params": optax.apply_updates(state.critic["params"], c_updates)}
 
         prior = self.actor.apply(state.prior_actor, batch.actor_obs)
+        if cfg.trust_weight > 0:
+            recent = self.actor.apply(state.target_actor, batch.actor_obs)
         lead = (1,) * (prior.ndim - 1)
         out_std = state.actor["constants"]["out_std"].reshape(*lead, -1)
 
@@ -229,7 +238,11 @@ class DDPG(NamedTuple):
             per_sample = jnp.sum(((raw - prior) / out_std) ** 2, axis=-1)
             if self.prior_scale is not None:
                 per_sample = per_sample * self.prior_scale(batch.actor_obs)
-            return -q + cfg.prior_weight * jnp.mean(per_sample)
+            loss = -q + cfg.prior_weight * jnp.mean(per_sample)
+            if cfg.trust_weight > 0:
+                step = jnp.sum(((raw - recent) / out_std) ** 2, axis=-1)
+                loss = loss + cfg.trust_weight * jnp.mean(step)
+            return loss
 
         a_loss, a_grads = jax.value_and_grad(actor_loss)(state.actor["params"])
         a_updates, a_opt = actor_opt.update(a_grads, state.actor_opt, state.actor["params"])
