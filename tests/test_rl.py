@@ -242,6 +242,30 @@ def test_option_prior_scale_gives_each_options_meta_observation_its_factor():
     assert option_prior_scale(dataclasses.replace(hcfg, option_prior=()), alpha) is None
 
 
+def test_meta_phase_basis_gives_each_option_start_its_own_bump():
+    """``hierarchy.meta_phase_basis``: at each option's start phase its own bump is 1 and every
+    other under 0.02 (the inputs are near-disjoint), and the per-option prior factors still find
+    their option from it."""
+    import dataclasses
+
+    from hdmpjax.rl.hierarchical import HierarchyConfig, meta_actor_input
+    from hdmpjax.training.builder import option_prior_scale
+
+    hcfg = HierarchyConfig(
+        segment_ends=(450, 600, 925, 1125, 1350), option_prior=(20.0, 1.0, 5.0, 2.0, 3.0)
+    )
+    alpha = 4.6
+    phases = jnp.exp(-alpha * jnp.array([0.0, 450.0, 600.0, 925.0, 1125.0]) / 1350.0)[:, None]
+    basis = dataclasses.replace(hcfg, meta_phase_basis=True)
+    bumps = np.asarray(meta_actor_input(basis, alpha, phases))
+    assert bumps.shape == (5, 5)
+    np.testing.assert_allclose(np.diag(bumps), 1.0, rtol=1e-6)
+    assert np.max(bumps - np.diag(np.diag(bumps))) < 0.02
+    np.testing.assert_array_equal(np.asarray(meta_actor_input(hcfg, alpha, phases)), phases)
+    scale = option_prior_scale(basis, alpha)
+    np.testing.assert_array_equal(np.asarray(scale(jnp.asarray(bumps))), hcfg.option_prior)
+
+
 def test_trust_region_holds_each_step_near_the_recent_actors_not_the_pretrained_one():
     """Frozen critic, so every actor gradient points the same way. ``trust_weight`` pulls the
     actor towards the target actor: with the target held (``soft_update=0``) the actor stops a

@@ -100,6 +100,14 @@ class HierarchyConfig:
     own, a function of its goal alone. Pick-and-place's shortcut moves its two via-points at
     once; grouping them, ``(0, 1, 1, 2, 3)``, was measured and made the path longer, so it is not
     a default (docs/BENCHMARKS.md, "the via-points explored together")."""
+    meta_phase_basis: bool = False
+    """False: the meta-actor sees the canonical phase ``s`` (the paper's input, one number). True:
+    it sees ``s`` through one Gaussian bump per option, centred at the option's start phase
+    ``s_k`` (width 0.35 of the gap to the nearest other start, so a bump is under 0.02 at its
+    neighbours), the DMP's own kind of basis on the same input, so that each option's goal has
+    first-layer weights of its own. Measured on pick-and-place without physics (docs/BENCHMARKS.md,
+    session 19): one seed's best return so far, the other's grasp goal drifting as with ``s``;
+    not a default."""
     meta_dims: int = -1
     """How many leading goal dimensions the meta-controller picks (-1: all). The others are the
     demonstration's option goals: with 3, the pick-and-place meta picks goal positions only, as
@@ -168,7 +176,7 @@ class HierarchicalAgent(NamedTuple):
     def meta_obs(self, t: Array, x: Array, xd: Array) -> tuple[Array, Array]:
         """(actor, critic) observations of the meta-controller at step ``t``."""
         s = jnp.exp(-self.system.alpha * t / self.config.num_steps)[None]
-        return s, jnp.concatenate([s, x, xd])
+        return meta_actor_input(self.config, self.system.alpha, s), jnp.concatenate([s, x, xd])
 
     def schedule(self) -> tuple[np.ndarray, ...]:
         """Per step: (t, option index, step within the option, option length)."""
@@ -312,3 +320,30 @@ def return_to_go(rewards: Array, gamma: float) -> Array:
     _, returns = jax.lax.scan(back, jnp.zeros_like(rewards[..., -1]), jnp.moveaxis(rewards, -1, 0),
                               reverse=True)  # fmt: skip
     return jnp.moveaxis(returns, 0, -1)
+
+
+def start_phases(cfg: HierarchyConfig, alpha: float) -> np.ndarray:
+    """(K,) the canonical phase ``s_k = exp(-alpha t_k / T)`` at each option's start."""
+    return np.exp(-alpha * np.asarray(cfg.segment_starts) / cfg.num_steps)
+
+
+def meta_actor_input(cfg: HierarchyConfig, alpha: float, s: Array) -> Array:
+    """The meta-actor's input from phases ``s`` of shape (..., 1): ``s`` itself, or with
+    ``cfg.meta_phase_basis`` the (..., K) bumps ``exp(-(s - s_k)^2 / (2 w_k^2))``, ``w_k`` 0.35
+    of the gap from ``s_k`` to the nearest other start phase."""
+    if not cfg.meta_phase_basis or len(cfg.segment_ends) < 2:
+        return s
+    centres = start_phases(cfg, alpha)
+    gaps = np.abs(centres[:, None] - centres[None, :]) + np.diag(np.full(len(centres), np.inf))
+    lead = (1,) * (s.ndim - 1)
+    width = jnp.asarray(0.35 * gaps.min(axis=1), s.dtype).reshape(*lead, -1)
+    return jnp.exp(-0.5 * ((s - jnp.asarray(centres, s.dtype).reshape(*lead, -1)) / width) ** 2)
+
+
+def option_of_meta_input(cfg: HierarchyConfig, alpha: float, obs: Array) -> Array:
+    """The option index of meta-actor inputs (..., 1 or K) made by ``meta_actor_input``."""
+    if obs.shape[-1] > 1:
+        return jnp.argmax(obs, axis=-1)
+    lead = (1,) * (obs.ndim - 1)
+    phases = jnp.asarray(start_phases(cfg, alpha), obs.dtype).reshape(*lead, -1)
+    return jnp.argmin(jnp.abs(obs - phases), axis=-1)

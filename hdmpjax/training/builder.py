@@ -19,7 +19,12 @@ from jax import Array
 
 from hdmpjax.dmp.transformation import DMPSystem
 from hdmpjax.rl.ddpg import DDPG, DDPGConfig
-from hdmpjax.rl.hierarchical import HierarchicalAgent, HierarchyConfig
+from hdmpjax.rl.hierarchical import (
+    HierarchicalAgent,
+    HierarchyConfig,
+    meta_actor_input,
+    option_of_meta_input,
+)
 from hdmpjax.rl.networks import Actor, Critic
 from hdmpjax.rl.pretrain import option_targets
 from hdmpjax.rl.regression import fit_actor
@@ -95,6 +100,8 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
     targets = option_targets(
         system, demo, cfg.task.dt, ends, cfg.dmp.min_amplitude, cfg.goal_jitter, cfg.goal_copies
     )
+    phases = targets.meta_inputs  # (K, 1) the start phases; the meta actor's input from them
+    targets = targets._replace(meta_inputs=meta_actor_input(hcfg, system.alpha, phases))
     dim = demo.shape[1]
     agent = HierarchicalAgent(
         sub=DDPG(Actor(action_dim=dim), Critic(), cfg.sub),
@@ -120,19 +127,14 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
 
 def option_prior_scale(hcfg: HierarchyConfig, alpha: float):
     """``obs -> factor``: ``hcfg.option_prior[k]`` for the meta observations of option ``k``
-    (the meta actor sees the phase ``s_k = exp(-alpha t_k / T)`` at the option's start, so the
-    option is the nearest start phase); None where no factors are set."""
+    (the meta actor sees the phase ``s_k = exp(-alpha t_k / T)`` at the option's start, or its
+    bumps: ``hierarchical.option_of_meta_input``); None where no factors are set."""
     if not hcfg.option_prior or not hcfg.hierarchical:
         return None
-    ends = np.asarray(hcfg.segment_ends)
-    starts = np.concatenate([[0], ends[:-1]])
-    phases = jnp.asarray(np.exp(-alpha * starts / ends[-1]), jnp.float32)
     factors = jnp.asarray(hcfg.option_prior, jnp.float32)
 
     def scale(obs):
-        lead = (1,) * (obs.ndim - 1)
-        option = jnp.argmin(jnp.abs(obs[..., :1] - phases.reshape(*lead, -1)), axis=-1)
-        return factors[option]
+        return factors[option_of_meta_input(hcfg, alpha, obs)]
 
     return scale
 
