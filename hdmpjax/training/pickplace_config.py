@@ -65,12 +65,17 @@ class PickPlaceConfig(HRLConfig):
         meta_monte_carlo=True,
         split_exploration=True,
         option_noise=(1.0, 3.0, 3.0, 1.0, 1.0),
+        option_prior=(5.0, 1.0, 1.0, 5.0, 1.0),
     )
     """The meta-controller picks goal positions (as the paper's V-C meta does); its critic learns
     from Monte-Carlo option returns of episodes that move one goal with the rest greedy (see
     ``HierarchyConfig``). With TD targets and both levels exploring at once its goal gradient
     was 100-1000x off eq. 7's pull (docs/BENCHMARKS.md). The via-points (options
-    2 and 3) explore 3 cm, the goals that eq. 7 ties to points 1 cm."""
+    2 and 3) explore 3 cm, the goals that eq. 7 ties to points 1 cm. The grasp and release goals
+    are held 5x harder than the others (meta prior 100): at 20 one seed's grasp goal drifted 7-10
+    mm off once the actors moved and its return gained 2.1 over the pre-trained one; at 100 it
+    stays within 2-4 mm and both seeds gain 5.6-6.1 (CPU, without physics; docs/BENCHMARKS.md,
+    session 19)."""
     sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
     meta: DDPGConfig = DDPGConfig(
         actor_lr=3e-4, batch_size=64, prior_weight=20.0, normalize_q=True, residual_critic=True
@@ -80,8 +85,9 @@ class PickPlaceConfig(HRLConfig):
     unscaled term one such exploring episode made the meta critic's Q jump and the grasp goal
     move 6-24 cm. The meta-critic sees the goal as its offset from the pre-trained one
     (``residual_critic``: standardised by the centimetre exploration, not by the goals' spread
-    over the options), and prior 20 holds the grasp and release goals while the critic's
-    gradient moves them (prior 5: a larger first-update dip; CPU study in docs/BENCHMARKS.md)."""
+    over the options), and prior 20 (100 for the grasp and release: ``hierarchy.option_prior``)
+    holds the goals while the critic's gradient moves them (prior 5: a larger first-update dip;
+    CPU study in docs/BENCHMARKS.md)."""
     train: TrainConfig = TrainConfig(
         num_envs=128,
         iterations=30,
