@@ -160,6 +160,18 @@ def test_an_ensemble_actor_ascends_the_mean_of_its_critics():
     assert moves[0] * moves[1] < 0 and min(abs(m) for m in moves) > 1e-3, moves
 
 
+def _mean_actions(cfg: DDPGConfig, updates: int, seed: int) -> list[float]:
+    """The mean action of ``make_learner(cfg)``'s actor before and after each of ``updates``
+    updates on its one batch."""
+    learner, state, tr = make_learner(cfg)
+    step = jax.jit(learner.update)
+    actions = [float(jnp.mean(learner.act(state, tr.actor_obs)))]
+    for k in jax.random.split(jax.random.PRNGKey(seed), updates):
+        state, _ = step(state, tr, k)
+        actions.append(float(jnp.mean(learner.act(state, tr.actor_obs))))
+    return actions
+
+
 def test_actor_decay_shrinks_the_actors_steps_to_a_tenth():
     """Frozen critic, so every actor gradient points the same way: past the decay's end
     (``actor_decay_steps=30``) the actor's last 10 of 40 updates move its action about a tenth as
@@ -167,12 +179,7 @@ def test_actor_decay_shrinks_the_actors_steps_to_a_tenth():
     moves = []
     for decay in (0, 30):
         cfg = DDPGConfig(critic_lr=0.0, actor_lr=1e-3, actor_decay_steps=decay)
-        learner, state, tr = make_learner(cfg)
-        step = jax.jit(learner.update)
-        actions = [float(jnp.mean(learner.act(state, tr.actor_obs)))]
-        for k in jax.random.split(jax.random.PRNGKey(7), 40):
-            state, _ = step(state, tr, k)
-            actions.append(float(jnp.mean(learner.act(state, tr.actor_obs))))
+        actions = _mean_actions(cfg, 40, seed=7)
         moves.append((actions[5] - actions[0], actions[40] - actions[30]))
     (early_constant, late_constant), (early_decay, late_decay) = moves
     assert 0.8 < early_decay / early_constant < 1.05, moves
@@ -277,12 +284,7 @@ def test_trust_region_holds_each_step_near_the_recent_actors_not_the_pretrained_
         cfg = DDPGConfig(
             critic_lr=0.0, actor_lr=1e-3, trust_weight=1.0, soft_update=rho, normalize_q=True
         )
-        learner, state, tr = make_learner(cfg)
-        step = jax.jit(learner.update)
-        actions = [float(jnp.mean(learner.act(state, tr.actor_obs)))]
-        for k in jax.random.split(jax.random.PRNGKey(8), 60):
-            state, _ = step(state, tr, k)
-            actions.append(float(jnp.mean(learner.act(state, tr.actor_obs))))
+        actions = _mean_actions(cfg, 60, seed=8)
         travel[rho] = (abs(actions[20] - actions[0]), abs(actions[60] - actions[40]))
     held, following = travel[0.0], travel[0.2]
     assert held[1] < 0.1 * held[0], travel
