@@ -73,9 +73,10 @@ class PickPlaceConfig(HRLConfig):
     was 100-1000x off eq. 7's pull (docs/BENCHMARKS.md). The via-points (options
     2 and 3) explore 3 cm, the goals that eq. 7 ties to points 1 cm. The grasp and release goals
     are held 5x harder than the others (meta prior 100): at 20 one seed's grasp goal drifted 7-10
-    mm off once the actors moved and its return gained 2.1 over the pre-trained one; at 100 it
-    stays within 2-4 mm and both seeds gain 5.6-6.1 (CPU, without physics; docs/BENCHMARKS.md,
-    session 19)."""
+    mm off once the actors moved; at 100 it stays within 2-4 mm. Over 8 seeds (CPU, without
+    physics, paired; docs/BENCHMARKS.md, session 19) the kept policy beats the pre-trained one on
+    7 seeds instead of 5 and the last iterate gains +1.0 on average instead of -0.3; the mean
+    kept gain is the same (+3.4)."""
     sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
     meta: DDPGConfig = DDPGConfig(
         actor_lr=3e-4, batch_size=64, prior_weight=20.0, normalize_q=True, residual_critic=True
