@@ -105,9 +105,10 @@ class HierarchyConfig:
     it sees ``s`` through one Gaussian bump per option, centred at the option's start phase
     ``s_k`` (width 0.35 of the gap to the nearest other start, so a bump is under 0.02 at its
     neighbours), the DMP's own kind of basis on the same input, so that each option's goal has
-    first-layer weights of its own. Measured on pick-and-place without physics (docs/BENCHMARKS.md,
-    session 19): with the pick-and-place defaults the two seeds gain +6.3 / +4.0 over the
-    pre-trained return against +5.6 / +6.1 from ``s``, no better; not a default."""
+    first-layer weights of its own. Measured on pick-and-place without physics
+    (docs/BENCHMARKS.md, "the seed that will not improve"): with the pick-and-place defaults the
+    two seeds gain +6.3 / +4.0 over the pre-trained return against +5.6 / +6.1 from ``s``, no
+    better; not a default."""
     meta_dims: int = -1
     """How many leading goal dimensions the meta-controller picks (-1: all). The others are the
     demonstration's option goals: with 3, the pick-and-place meta picks goal positions only, as

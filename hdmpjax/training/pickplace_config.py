@@ -74,9 +74,9 @@ class PickPlaceConfig(HRLConfig):
     2 and 3) explore 3 cm, the goals that eq. 7 ties to points 1 cm. The grasp and release goals
     are held 5x harder than the others (meta prior 100): at 20 one seed's grasp goal drifted 7-10
     mm off once the actors moved; at 100 it stays within 2-4 mm. Over 8 seeds (CPU, without
-    physics, paired; docs/BENCHMARKS.md, session 19) the kept policy beats the pre-trained one on
-    7 seeds instead of 5 and the last iterate gains +1.0 on average instead of -0.3; the mean
-    kept gain is the same (+3.4)."""
+    physics, paired; docs/BENCHMARKS.md, "the seed that will not improve") the kept policy beats
+    the pre-trained one on 7 seeds instead of 5 and the last iterate gains +1.0 on average
+    instead of -0.3; the mean kept gain is the same (+3.4)."""
     sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
     meta: DDPGConfig = DDPGConfig(
         actor_lr=3e-4, batch_size=64, prior_weight=20.0, normalize_q=True, residual_critic=True
