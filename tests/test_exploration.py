@@ -108,6 +108,30 @@ def test_noise_groups_move_their_options_together_and_feed_from_the_groups_first
     assert int(_one_chunk(True, noise_groups=(0, 1, 1)).meta_buffer.size) == 3 + 2 + 3
 
 
+def test_goal_axis_noise_scales_each_goal_dimension_of_the_draw():
+    """``hierarchy.goal_axis_noise=(1, 0.25)``: the same draw, its second dimension a quarter and
+    the dimensions past the tuple unscaled."""
+
+    def offset(**hierarchy):
+        cfg, demo, agent, sub, meta = _agent(True, **hierarchy)
+        state = _untrained(agent, sub, meta)
+        x0, key = jnp.asarray(demo[0], jnp.float32), jax.random.PRNGKey(3)
+        greedy = agent.episode(state, _reward, x0, key, 0.0).goals
+        moved = agent.episode(state, _reward, x0, key, jnp.asarray([0.0, 1.0, 0.0, 0.0])).goals
+        return np.asarray(moved - greedy)[1]
+
+    full, scaled = offset(), offset(goal_axis_noise=(1.0, 0.25))
+    assert np.all(np.abs(full) > 1e-4), full
+    factors = np.ones_like(full)
+    factors[1] = 0.25
+    np.testing.assert_allclose(scaled, full * factors, rtol=1e-4, atol=1e-7)
+
+
+def test_a_per_axis_setting_longer_than_the_goal_is_named():
+    with pytest.raises(ValueError, match="hierarchy.goal_axis_noise has 4 values for a 3-D"):
+        _agent(True, goal_axis_noise=(1, 1, 1, 1))
+
+
 @pytest.mark.parametrize("name", ["option_noise", "option_prior", "noise_groups"])
 def test_a_per_option_setting_of_the_wrong_length_is_named(name):
     with pytest.raises(ValueError, match=f"hierarchy.{name} has 2 values for 3 options"):

@@ -289,3 +289,28 @@ def test_trust_region_holds_each_step_near_the_recent_actors_not_the_pretrained_
     held, following = travel[0.0], travel[0.2]
     assert held[1] < 0.1 * held[0], travel
     assert following[1] > 0.3 * following[0] and following[1] > 5 * held[1], travel
+
+
+def test_prior_axes_hold_one_action_dimension_harder():
+    """A fresh critic under a constant reward (frozen) pulls a 2-D actor some way; with the
+    proximal term 100x on the second dimension (``prior_axes=(1, 100)``) that dimension settles
+    under a fifth as far from the pre-trained action as without, the first where it was."""
+    moves = []
+    for axes in ((), (1.0, 100.0)):
+        cfg = DDPGConfig(critic_lr=0.0, actor_lr=1e-2, prior_weight=0.3, prior_axes=axes)
+        learner = DDPG(Actor(action_dim=2), Critic(hidden=(16,)), cfg)
+        tr = transition(8, act_dim=2)
+        unit_actions = jax.random.normal(jax.random.PRNGKey(9), tr.action.shape)
+        actor = init_actor(jax.random.PRNGKey(0), learner.actor, tr.actor_obs, unit_actions)
+        keys = jax.random.split(jax.random.PRNGKey(1), cfg.num_critics)
+        critic = jax.vmap(lambda k: init_critic(k, learner.critic, tr.obs, tr.action))(keys)
+        state = learner.init(actor, critic)
+        start = np.asarray(learner.act(state, tr.actor_obs))
+        step = jax.jit(learner.update)
+        for k in jax.random.split(jax.random.PRNGKey(9), 200):
+            state, _ = step(state, tr, k)
+        moves.append(np.abs(np.asarray(learner.act(state, tr.actor_obs)) - start).mean(axis=0))
+    free, held = moves
+    assert free[1] > 0.05, moves
+    assert held[1] < 0.2 * free[1], moves
+    np.testing.assert_allclose(held[0], free[0], rtol=0.3)

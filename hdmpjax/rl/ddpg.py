@@ -68,6 +68,10 @@ class DDPGConfig:
     """Weight of a proximal term ``mean |(pi - pi_0) / out_std|^2`` that keeps the actor near its
     pre-trained policy ``pi_0`` (0: plain DPG). The critic's gradient per step is noisy; without
     the term the forcing-term actor drifted off the demonstration within a few hundred updates."""
+    prior_axes: tuple[float, ...] = ()
+    """Factors of the proximal term per leading action dimension (empty: 1 for every one; the
+    dimensions past the tuple keep 1): ``sum_d c_d ((pi - pi_0) / out_std)_d^2``. A goal's
+    height can be held harder than its horizontal position."""
     trust_weight: float = 0.0
     """Weight of a trust-region term ``mean |(pi - pi') / out_std|^2`` to the target actor
     ``pi'`` (the Polyak average of the last ~``1 / soft_update`` actors; 0: off). Where
@@ -224,6 +228,7 @@ class DDPG(NamedTuple):
             recent = self.actor.apply(state.target_actor, batch.actor_obs)
         lead = (1,) * (prior.ndim - 1)
         out_std = state.actor["constants"]["out_std"].reshape(*lead, -1)
+        axes = axis_factors(cfg.prior_axes, prior.shape[-1]).reshape(*lead, -1)
 
         def actor_loss(params):
             raw = self.actor.apply({**state.actor, "params": params}, batch.actor_obs)
@@ -235,7 +240,7 @@ class DDPG(NamedTuple):
             q = jnp.mean(q_batch)
             if cfg.normalize_q:
                 q = q / jax.lax.stop_gradient(jnp.mean(jnp.abs(q_batch)) + 1e-6)
-            per_sample = jnp.sum(((raw - prior) / out_std) ** 2, axis=-1)
+            per_sample = jnp.sum(axes * ((raw - prior) / out_std) ** 2, axis=-1)
             if self.prior_scale is not None:
                 per_sample = per_sample * self.prior_scale(batch.actor_obs)
             loss = -q + cfg.prior_weight * jnp.mean(per_sample)
@@ -267,3 +272,11 @@ class DDPG(NamedTuple):
         )
         metrics = {"critic_loss": c_loss, "actor_loss": a_loss, "q_mean": jnp.mean(q)}
         return new_state, metrics
+
+
+def axis_factors(factors: tuple[float, ...], dim: int) -> Array:
+    """(dim,) the per-dimension ``factors`` padded with ones; more factors than dimensions is a
+    configuration error."""
+    if len(factors) > dim:
+        raise ValueError(f"{len(factors)} per-axis factors for actions of {dim} dimensions")
+    return jnp.asarray(tuple(factors) + (1.0,) * (dim - len(factors)), jnp.float32)

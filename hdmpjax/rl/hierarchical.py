@@ -29,7 +29,7 @@ from jax import Array
 
 from hdmpjax.dmp import transformation
 from hdmpjax.dmp.transformation import DMPState, DMPSystem
-from hdmpjax.rl.ddpg import DDPG, DDPGState, Transition
+from hdmpjax.rl.ddpg import DDPG, DDPGState, Transition, axis_factors
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,6 +69,10 @@ class HierarchyConfig:
     """Factors of ``meta_noise`` per option (empty: 1 for every option). Pick-and-place explores
     its two via-points ("lifted", "before the shelf"), which eq. 7 does not tie to a point,
     wider than the grasp, release and destination goals, which it does (10 per cm)."""
+    goal_axis_noise: tuple[float, ...] = ()
+    """Factors of the goal noise per leading goal dimension (empty: 1; the rest keep 1), on top
+    of ``option_noise``: e.g. ``(1, 1, 0.2)`` explores a goal's height 5x less than its
+    horizontal position."""
     option_prior: tuple[float, ...] = ()
     """Factors of the meta learner's ``prior_weight`` per option (empty: 1 for every option):
     the proximal term then holds the goals that eq. 7 ties to points and lets the via-points
@@ -208,6 +212,7 @@ class HierarchicalAgent(NamedTuple):
             factor = 1.0 if not cfg.option_noise else jnp.asarray(cfg.option_noise)[k]
             if cfg.noise_groups:  # the same draw for every option of k's group
                 key_goal = jax.random.fold_in(goal_key, jnp.asarray(cfg.noise_groups)[k])
+            factor = factor * axis_factors(cfg.goal_axis_noise, dim)
             goal_noise = explore[k] * factor * cfg.meta_noise * jax.random.normal(key_goal, (dim,))
             proposal = proposal + goal_noise
             proposal = self.meta.bound(proposal)

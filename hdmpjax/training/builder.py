@@ -97,12 +97,17 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
             if values and len(values) != len(ends):
                 count = f"{len(values)} values for {len(ends)} options"
                 raise ValueError(f"hierarchy.{name} has {count}")
+    dim = demo.shape[1]
+    for name, values in (("hierarchy.goal_axis_noise", hcfg.goal_axis_noise),
+                         ("sub.prior_axes", cfg.sub.prior_axes),
+                         ("meta.prior_axes", cfg.meta.prior_axes)):  # fmt: skip
+        if len(values) > dim:
+            raise ValueError(f"{name} has {len(values)} values for a {dim}-D demonstration")
     targets = option_targets(
         system, demo, cfg.task.dt, ends, cfg.dmp.min_amplitude, cfg.goal_jitter, cfg.goal_copies
     )
     phases = targets.meta_inputs  # (K, 1) the start phases; the meta actor's input from them
     targets = targets._replace(meta_inputs=meta_actor_input(hcfg, system.alpha, phases))
-    dim = demo.shape[1]
     agent = HierarchicalAgent(
         sub=DDPG(Actor(action_dim=dim), Critic(), cfg.sub),
         meta=DDPG(
