@@ -58,9 +58,9 @@ def test_buffer_rejects_misshaped_batches():
     chex.assert_trees_all_equal_shapes(replay.add(buf, transition(4)), buf)
 
 
-def make_learner(cfg):
-    learner = DDPG(Actor(action_dim=1), Critic(hidden=(16,)), cfg)
-    tr = transition(8)
+def make_learner(cfg, act_dim=1):
+    learner = DDPG(Actor(action_dim=act_dim), Critic(hidden=(16,)), cfg)
+    tr = transition(8, act_dim=act_dim)
     unit_actions = jax.random.normal(jax.random.PRNGKey(9), tr.action.shape)  # out_std ~ 1
     actor = init_actor(jax.random.PRNGKey(0), learner.actor, tr.actor_obs, unit_actions)
     keys = jax.random.split(jax.random.PRNGKey(1), cfg.num_critics)
@@ -298,13 +298,7 @@ def test_prior_axes_hold_one_action_dimension_harder():
     moves = []
     for axes in ((), (1.0, 100.0)):
         cfg = DDPGConfig(critic_lr=0.0, actor_lr=1e-2, prior_weight=0.3, prior_axes=axes)
-        learner = DDPG(Actor(action_dim=2), Critic(hidden=(16,)), cfg)
-        tr = transition(8, act_dim=2)
-        unit_actions = jax.random.normal(jax.random.PRNGKey(9), tr.action.shape)
-        actor = init_actor(jax.random.PRNGKey(0), learner.actor, tr.actor_obs, unit_actions)
-        keys = jax.random.split(jax.random.PRNGKey(1), cfg.num_critics)
-        critic = jax.vmap(lambda k: init_critic(k, learner.critic, tr.obs, tr.action))(keys)
-        state = learner.init(actor, critic)
+        learner, state, tr = make_learner(cfg, act_dim=2)
         start = np.asarray(learner.act(state, tr.actor_obs))
         step = jax.jit(learner.update)
         for k in jax.random.split(jax.random.PRNGKey(9), 200):
