@@ -238,7 +238,7 @@ def test_option_prior_scale_gives_each_options_meta_observation_its_factor():
 
     import jax.numpy as jnp
 
-    from hdmpjax.rl.hierarchical import HierarchyConfig
+    from hdmpjax.rl.hierarchy_config import HierarchyConfig
     from hdmpjax.training.builder import option_prior_scale
 
     hcfg = HierarchyConfig(segment_ends=(100, 250, 400), option_prior=(20.0, 1.0, 5.0))
@@ -255,7 +255,7 @@ def test_meta_phase_basis_gives_each_option_start_its_own_bump():
     their option from it."""
     import dataclasses
 
-    from hdmpjax.rl.hierarchical import HierarchyConfig, meta_actor_input
+    from hdmpjax.rl.hierarchy_config import HierarchyConfig, meta_actor_input
     from hdmpjax.training.builder import option_prior_scale
 
     hcfg = HierarchyConfig(

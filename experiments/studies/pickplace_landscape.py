@@ -32,7 +32,7 @@ from hdmpjax.dmp.transformation import DMPState
 from hdmpjax.envs.ur3_cplayback import place_reference
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 from hdmpjax.geometry import path_length
-from hdmpjax.rl.hierarchical import HierarchyConfig
+from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.rl.pretrain import option_targets
 from hdmpjax.training.builder import DMPConfig
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config

@@ -33,7 +33,8 @@ from jax import Array
 
 from hdmpjax.dmp import forcing, transformation
 from hdmpjax.dmp.transformation import DMPState, DMPSystem
-from hdmpjax.rl.hierarchical import Episode, HierarchyConfig
+from hdmpjax.rl.hierarchical import Episode
+from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.rl.pretrain import option_targets
 
 POSITION_DIMS = 3

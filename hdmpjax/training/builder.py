@@ -19,12 +19,8 @@ from jax import Array
 
 from hdmpjax.dmp.transformation import DMPSystem
 from hdmpjax.rl.ddpg import DDPG, DDPGConfig
-from hdmpjax.rl.hierarchical import (
-    HierarchicalAgent,
-    HierarchyConfig,
-    meta_actor_input,
-    option_of_meta_input,
-)
+from hdmpjax.rl.hierarchical import HierarchicalAgent
+from hdmpjax.rl.hierarchy_config import HierarchyConfig, meta_actor_input, option_of_meta_input
 from hdmpjax.rl.networks import Actor, Critic
 from hdmpjax.rl.pretrain import option_targets
 from hdmpjax.rl.regression import fit_actor

@@ -12,7 +12,7 @@ import numpy as np
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs.ur3_pickplace import SceneConfig
 from hdmpjax.rl.ddpg import DDPGConfig
-from hdmpjax.rl.hierarchical import HierarchyConfig
+from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import pose_reference
 from hdmpjax.training.builder import DMPConfig, HRLConfig
