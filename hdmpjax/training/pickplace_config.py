@@ -65,30 +65,42 @@ class PickPlaceConfig(HRLConfig):
         meta_monte_carlo=True,
         split_exploration=True,
         option_noise=(1.0, 3.0, 3.0, 1.0, 1.0),
-        option_prior=(5.0, 1.0, 1.0, 5.0, 1.0),
+        goal_axis_noise=(1.0, 1.0, 0.2),
+        option_prior=(5.0, 0.01, 0.01, 5.0, 1.0),
     )
     """The meta-controller picks goal positions (as the paper's V-C meta does); its critic learns
     from Monte-Carlo option returns of episodes that move one goal with the rest greedy (see
     ``HierarchyConfig``). With TD targets and both levels exploring at once its goal gradient
-    was 100-1000x off eq. 7's pull (docs/BENCHMARKS.md). The via-points (options
-    2 and 3) explore 3 cm, the goals that eq. 7 ties to points 1 cm. The grasp and release goals
-    are held 5x harder than the others (meta prior 100): at 20 one seed's grasp goal drifted 7-10
-    mm off once the actors moved; at 100 it stays within 2-4 mm. Over 8 seeds (CPU, without
-    physics, paired; docs/BENCHMARKS.md, "the seed that will not improve") the kept policy beats
-    the pre-trained one on 7 seeds instead of 5 and the last iterate gains +1.0 on average
-    instead of -0.3; the mean kept gain is the same (+3.4)."""
+    was 100-1000x off eq. 7's pull (docs/BENCHMARKS.md). The via-points (options 2 and 3)
+    explore 3 cm horizontally, the goals that eq. 7 ties to points 1 cm, and every goal's height
+    a fifth of that. The grasp and release goals are held 5x harder than the others (meta
+    prior 100: at 20 one seed's grasp goal drifted 7-10 mm off once the actors moved), the
+    via-points' horizontal position 100x more loosely (0.2) and every height 100x harder
+    (``meta.prior_axes``): eq. 7's shortcut is horizontal (the lifted point towards the shelf,
+    the before-shelf point towards the release), while a via-point below the release height
+    inside the shelf's radius pays the height term, which the critic misjudged. Over 8 seeds
+    (CPU, without physics, paired; docs/BENCHMARKS.md, "the via-points free in x-y, held in
+    height") the kept policy gains +5.3 over the pre-trained return on average against +3.4
+    with the via-points held alike in every axis, the last iterate +2.7 against +1.0; the mean
+    path 1.311 m against 1.327 m (shortest 1.213 m)."""
     sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
     meta: DDPGConfig = DDPGConfig(
-        actor_lr=3e-4, batch_size=64, prior_weight=20.0, normalize_q=True, residual_critic=True
+        actor_lr=3e-4,
+        batch_size=64,
+        prior_weight=20.0,
+        prior_axes=(1.0, 1.0, 100.0),
+        normalize_q=True,
+        residual_critic=True,
     )
     """Both actors are held near their pre-trained outputs, with the Q term scaled by 1/mean|Q|
     (TD3+BC): a dropped object costs 50 per second of G(t) against returns of -36, and with the
     unscaled term one such exploring episode made the meta critic's Q jump and the grasp goal
     move 6-24 cm. The meta-critic sees the goal as its offset from the pre-trained one
     (``residual_critic``: standardised by the centimetre exploration, not by the goals' spread
-    over the options), and prior 20 (100 for the grasp and release: ``hierarchy.option_prior``)
-    holds the goals while the critic's gradient moves them (prior 5: a larger first-update dip;
-    CPU study in docs/BENCHMARKS.md)."""
+    over the options), and prior 20 (100 for the grasp and release, 0.2 for the via-points: the
+    factors of ``hierarchy.option_prior``; every goal's height 100x that: ``prior_axes``) holds
+    the goals while the critic's gradient moves them (prior 5 on every goal: a larger first-update
+    dip; CPU study in docs/BENCHMARKS.md)."""
     train: TrainConfig = TrainConfig(
         num_envs=128,
         iterations=30,
