@@ -82,7 +82,8 @@ class PickPlaceConfig(HRLConfig):
     (CPU, without physics, paired; docs/BENCHMARKS.md, "the via-points free in x-y, held in
     height") the kept policy gains +5.3 over the pre-trained return on average against +3.4
     with the via-points held alike in every axis, the last iterate +2.7 against +1.0; the mean
-    path 1.311 m against 1.327 m (shortest 1.213 m)."""
+    path 1.311 m against 1.327 m (shortest 1.213 m). At this config's own budget (5 seeds) the
+    kept gain is +6.0 against +4.0, above the pre-trained return on every seed either way."""
     sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
     meta: DDPGConfig = DDPGConfig(
         actor_lr=3e-4,
