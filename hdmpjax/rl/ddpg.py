@@ -71,7 +71,8 @@ class DDPGConfig:
     prior_axes: tuple[float, ...] = ()
     """Factors of the proximal term per leading action dimension (empty: 1 for every one; the
     dimensions past the tuple keep 1): ``sum_d c_d ((pi - pi_0) / out_std)_d^2``. A goal's
-    height can be held harder than its horizontal position."""
+    height can be held harder than its horizontal position (pick-and-place's meta: ``(1, 1,
+    100)``; docs/BENCHMARKS.md, "the via-points free in x-y, held in height")."""
     trust_weight: float = 0.0
     """Weight of a trust-region term ``mean |(pi - pi') / out_std|^2`` to the target actor
     ``pi'`` (the Polyak average of the last ~``1 / soft_update`` actors; 0: off). Where

@@ -50,7 +50,8 @@ class HierarchyConfig:
     goal_axis_noise: tuple[float, ...] = ()
     """Factors of the goal noise per leading goal dimension (empty: 1; the rest keep 1), on top
     of ``option_noise``: e.g. ``(1, 1, 0.2)`` explores a goal's height 5x less than its
-    horizontal position."""
+    horizontal position. Pick-and-place's default, with the heights held by ``meta.prior_axes``
+    (docs/BENCHMARKS.md, "the via-points free in x-y, held in height")."""
     option_prior: tuple[float, ...] = ()
     """Factors of the meta learner's ``prior_weight`` per option (empty: 1 for every option):
     the proximal term then holds the goals that eq. 7 ties to points and lets the via-points
