@@ -112,19 +112,34 @@ def test_goal_axis_noise_scales_each_goal_dimension_of_the_draw():
     """``hierarchy.goal_axis_noise=(1, 0.25)``: the same draw, its second dimension a quarter and
     the dimensions past the tuple unscaled."""
 
-    def offset(**hierarchy):
-        cfg, demo, agent, sub, meta = _agent(True, **hierarchy)
-        state = _untrained(agent, sub, meta)
-        x0, key = jnp.asarray(demo[0], jnp.float32), jax.random.PRNGKey(3)
-        greedy = agent.episode(state, _reward, x0, key, 0.0).goals
-        moved = agent.episode(state, _reward, x0, key, jnp.asarray([0.0, 1.0, 0.0, 0.0])).goals
-        return np.asarray(moved - greedy)[1]
-
-    full, scaled = offset(), offset(goal_axis_noise=(1.0, 0.25))
+    full, scaled = _option_1_offset(), _option_1_offset(goal_axis_noise=(1.0, 0.25))
     assert np.all(np.abs(full) > 1e-4), full
     factors = np.ones_like(full)
     factors[1] = 0.25
     np.testing.assert_allclose(scaled, full * factors, rtol=1e-4, atol=1e-7)
+
+
+def _option_1_offset(**hierarchy):
+    """Option 1's goal in an episode that explores only option 1, less the greedy one."""
+    cfg, demo, agent, sub, meta = _agent(True, **hierarchy)
+    state = _untrained(agent, sub, meta)
+    x0, key = jnp.asarray(demo[0], jnp.float32), jax.random.PRNGKey(3)
+    greedy = agent.episode(state, _reward, x0, key, 0.0).goals
+    moved = agent.episode(state, _reward, x0, key, jnp.asarray([0.0, 1.0, 0.0, 0.0])).goals
+    return np.asarray(moved - greedy)[1]
+
+
+def test_an_options_per_axis_noise_scales_only_that_options_draw():
+    """``hierarchy.option_noise=(1, (1, 0.25), 1, 1)``: option 1's draw has its second dimension
+    a quarter, as ``goal_axis_noise=(1, 0.25)`` gives every option."""
+
+    full, scaled = _option_1_offset(), _option_1_offset(option_noise=(1, (1.0, 0.25), 1))
+    assert np.all(np.abs(full) > 1e-4), full
+    factors = np.ones_like(full)
+    factors[1] = 0.25
+    np.testing.assert_allclose(scaled, full * factors, rtol=1e-4, atol=1e-7)
+    with pytest.raises(ValueError, match="hierarchy.option_prior has 4 values for option 1 of a 3-D"):
+        _agent(True, option_prior=(1, (1, 1, 1, 1), 1))
 
 
 def test_a_per_axis_setting_longer_than_the_goal_is_named():

@@ -308,3 +308,34 @@ def test_prior_axes_hold_one_action_dimension_harder():
     assert free[1] > 0.05, moves
     assert held[1] < 0.2 * free[1], moves
     np.testing.assert_allclose(held[0], free[0], rtol=0.3)
+
+
+def test_a_per_dimension_prior_scale_acts_as_prior_axes():
+    """``DDPG.prior_scale`` may give each sample a factor per action dimension (the meta
+    learner's per-option, per-axis ``hierarchy.option_prior``): factors (1, 100) for every
+    sample move the actor as ``prior_axes=(1, 100)`` does."""
+    import dataclasses
+
+    def moved(cfg, scale=None):
+        learner, state, tr = make_learner(cfg, act_dim=2)
+        learner = dataclasses.replace(learner, prior_scale=scale)
+        start = np.asarray(learner.act(state, tr.actor_obs))
+        step = jax.jit(learner.update)
+        for k in jax.random.split(jax.random.PRNGKey(9), 100):
+            state, _ = step(state, tr, k)
+        return np.asarray(learner.act(state, tr.actor_obs)) - start
+
+    cfg = DDPGConfig(critic_lr=0.0, actor_lr=1e-2, prior_weight=0.3)
+    axes = moved(dataclasses.replace(cfg, prior_axes=(1.0, 100.0)))
+    per_dim = moved(cfg, lambda obs: jnp.broadcast_to(jnp.asarray([1.0, 100.0]), (len(obs), 2)))
+    assert np.abs(moved(cfg)[:, 1]).mean() > 5 * np.abs(axes[:, 1]).mean()
+    np.testing.assert_allclose(per_dim, axes, rtol=1e-4, atol=1e-6)
+
+
+def test_option_axis_table_broadcasts_numbers_and_pads_tuples():
+    from hdmpjax.rl.hierarchy_config import option_axis_table
+
+    table = option_axis_table((5.0, (0.1, 0.2), 3), 3)
+    np.testing.assert_array_equal(table, [[5, 5, 5], [0.1, 0.2, 1], [3, 3, 3]])
+    with pytest.raises(ValueError, match="option 1 has 4 per-axis factors for a 3-D goal"):
+        option_axis_table((1.0, (1, 1, 1, 1)), 3)

@@ -144,7 +144,8 @@ class DDPG(NamedTuple):
     """Optional upper bound of the actions."""
     prior_scale: Callable[[Array], Array] | None = None
     """Optional per-sample factor of ``prior_weight`` from the actor's observations,
-    ``(batch, obs) -> (batch,)`` (None: 1); the meta learner's per-option proximal weights."""
+    ``(batch, obs) -> (batch,)``, or per action dimension ``(batch, action)`` (None: 1); the meta
+    learner's per-option (and per-axis) proximal weights."""
 
     def bound(self, action: Array) -> Array:
         """``action`` clipped to ``[low, high]`` (unchanged when the learner is unbounded)."""
@@ -241,9 +242,14 @@ class DDPG(NamedTuple):
             q = jnp.mean(q_batch)
             if cfg.normalize_q:
                 q = q / jax.lax.stop_gradient(jnp.mean(jnp.abs(q_batch)) + 1e-6)
-            per_sample = jnp.sum(axes * ((raw - prior) / out_std) ** 2, axis=-1)
-            if self.prior_scale is not None:
-                per_sample = per_sample * self.prior_scale(batch.actor_obs)
+            squares = axes * ((raw - prior) / out_std) ** 2
+            per_sample = jnp.sum(squares, axis=-1)
+            if self.prior_scale is not None:  # a factor per sample, or per sample and dimension
+                scale = self.prior_scale(batch.actor_obs)
+                if scale.ndim == squares.ndim:
+                    per_sample = jnp.sum(squares * scale, axis=-1)
+                else:
+                    per_sample = per_sample * scale
             loss = -q + cfg.prior_weight * jnp.mean(per_sample)
             if cfg.trust_weight > 0:
                 step = jnp.sum(((raw - recent) / out_std) ** 2, axis=-1)

@@ -29,7 +29,7 @@ from jax import Array
 from hdmpjax.dmp import transformation
 from hdmpjax.dmp.transformation import DMPState, DMPSystem
 from hdmpjax.rl.ddpg import DDPG, DDPGState, Transition, axis_factors
-from hdmpjax.rl.hierarchy_config import HierarchyConfig, meta_actor_input
+from hdmpjax.rl.hierarchy_config import HierarchyConfig, meta_actor_input, option_axis_table
 
 
 @struct.dataclass
@@ -106,7 +106,9 @@ class HierarchicalAgent(NamedTuple):
         meta_actor_obs, meta_obs = self.meta_obs(t, x, xd)
         if cfg.hierarchical:
             proposal = self.meta.act(state.meta, meta_actor_obs)
-            factor = 1.0 if not cfg.option_noise else jnp.asarray(cfg.option_noise)[k]
+            factor = 1.0
+            if cfg.option_noise:  # (dim,): option k's factor per goal dimension
+                factor = jnp.asarray(option_axis_table(cfg.option_noise, dim))[k]
             if cfg.noise_groups:  # the same draw for every option of k's group
                 key_goal = jax.random.fold_in(goal_key, jnp.asarray(cfg.noise_groups)[k])
             factor = factor * axis_factors(cfg.goal_axis_noise, dim)

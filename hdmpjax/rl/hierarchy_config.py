@@ -43,8 +43,9 @@ class HierarchyConfig:
     decision per option (5 in pick-and-place): the bootstrap adds the target critic's error at
     every one of them, while the return is measured exactly (its only noise the later options'
     exploration)."""
-    option_noise: tuple[float, ...] = ()
-    """Factors of ``meta_noise`` per option (empty: 1 for every option). Pick-and-place explores
+    option_noise: tuple[float | tuple[float, ...], ...] = ()
+    """Factors of ``meta_noise`` per option (empty: 1 for every option); an entry may be a tuple,
+    that option's factors per leading goal dimension (``option_axis_table``). Pick-and-place explores
     its two via-points ("lifted", "before the shelf"), which eq. 7 does not tie to a point,
     wider than the grasp, release and destination goals, which it does (10 per cm)."""
     goal_axis_noise: tuple[float, ...] = ()
@@ -52,8 +53,9 @@ class HierarchyConfig:
     of ``option_noise``: e.g. ``(1, 1, 0.2)`` explores a goal's height 5x less than its
     horizontal position. Pick-and-place's default, with the heights held by ``meta.prior_axes``
     (docs/BENCHMARKS.md, "the via-points free in x-y, held in height")."""
-    option_prior: tuple[float, ...] = ()
-    """Factors of the meta learner's ``prior_weight`` per option (empty: 1 for every option):
+    option_prior: tuple[float | tuple[float, ...], ...] = ()
+    """Factors of the meta learner's ``prior_weight`` per option (empty: 1 for every option; an
+    entry may be a tuple of per-axis factors, as in ``option_noise``):
     the proximal term then holds the goals that eq. 7 ties to points and lets the via-points
     move (``DDPG.prior_scale``, built by ``training.builder``)."""
     split_exploration: bool = False
@@ -139,3 +141,23 @@ def option_of_meta_input(cfg: HierarchyConfig, alpha: float, obs: Array) -> Arra
     lead = (1,) * (obs.ndim - 1)
     phases = jnp.asarray(start_phases(cfg, alpha), obs.dtype).reshape(*lead, -1)
     return jnp.argmin(jnp.abs(obs - phases), axis=-1)
+
+
+def option_axis_table(values: tuple, dim: int) -> np.ndarray:
+    """(K, dim) factors per option and goal dimension from a per-option tuple whose entries are a
+    number (every dimension) or a tuple of the leading dimensions' factors (the rest 1): e.g.
+    ``(1, (3, 3, 15), 3)`` explores option 2's height 5x more than its other dimensions."""
+    rows = []
+    for k, value in enumerate(values):
+        if isinstance(value, (tuple, list)):
+            if len(value) > dim:
+                raise ValueError(f"option {k} has {len(value)} per-axis factors for a {dim}-D goal")
+            rows.append(tuple(float(v) for v in value) + (1.0,) * (dim - len(value)))
+        else:
+            rows.append((float(value),) * dim)
+    return np.asarray(rows, np.float32).reshape(len(values), dim)
+
+
+def has_axis_entries(values: tuple) -> bool:
+    """Whether a per-option tuple gives any option per-axis factors."""
+    return any(isinstance(value, (tuple, list)) for value in values)

@@ -20,7 +20,13 @@ from jax import Array
 from hdmpjax.dmp.transformation import DMPSystem
 from hdmpjax.rl.ddpg import DDPG, DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchicalAgent
-from hdmpjax.rl.hierarchy_config import HierarchyConfig, meta_actor_input, option_of_meta_input
+from hdmpjax.rl.hierarchy_config import (
+    HierarchyConfig,
+    has_axis_entries,
+    meta_actor_input,
+    option_axis_table,
+    option_of_meta_input,
+)
 from hdmpjax.rl.networks import Actor, Critic
 from hdmpjax.rl.pretrain import option_targets
 from hdmpjax.rl.regression import fit_actor
@@ -94,6 +100,11 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
                 count = f"{len(values)} values for {len(ends)} options"
                 raise ValueError(f"hierarchy.{name} has {count}")
     dim = demo.shape[1]
+    for name in ("option_noise", "option_prior"):
+        for k, value in enumerate(getattr(hcfg, name)):
+            if isinstance(value, (tuple, list)) and len(value) > dim:
+                count = f"{len(value)} values for option {k} of a {dim}-D demonstration"
+                raise ValueError(f"hierarchy.{name} has {count}")
     for name, values in (("hierarchy.goal_axis_noise", hcfg.goal_axis_noise),
                          ("sub.prior_axes", cfg.sub.prior_axes),
                          ("meta.prior_axes", cfg.meta.prior_axes)):  # fmt: skip
@@ -112,7 +123,7 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
             cfg.meta,
             low=jnp.asarray(demo.min(axis=0) - cfg.goal_margin, jnp.float32),
             high=jnp.asarray(demo.max(axis=0) + cfg.goal_margin, jnp.float32),
-            prior_scale=option_prior_scale(hcfg, system.alpha),
+            prior_scale=option_prior_scale(hcfg, system.alpha, dim),
         ),
         system=system,
         config=hcfg,
@@ -126,13 +137,20 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
     return agent, targets
 
 
-def option_prior_scale(hcfg: HierarchyConfig, alpha: float):
+def option_prior_scale(hcfg: HierarchyConfig, alpha: float, dim: int | None = None):
     """``obs -> factor``: ``hcfg.option_prior[k]`` for the meta observations of option ``k``
     (the meta actor sees the phase ``s_k = exp(-alpha t_k / T)`` at the option's start, or its
-    bumps: ``hierarchical.option_of_meta_input``); None where no factors are set."""
+    bumps: ``hierarchical.option_of_meta_input``); None where no factors are set. Where an
+    entry gives per-axis factors (``option_axis_table``, goal dimension ``dim``) the factor is
+    ``(batch, dim)``, else ``(batch,)``."""
     if not hcfg.option_prior or not hcfg.hierarchical:
         return None
-    factors = jnp.asarray(hcfg.option_prior, jnp.float32)
+    if has_axis_entries(hcfg.option_prior):
+        if dim is None:
+            raise ValueError("per-axis hierarchy.option_prior entries need the goal dimension")
+        factors = jnp.asarray(option_axis_table(hcfg.option_prior, dim))
+    else:
+        factors = jnp.asarray(hcfg.option_prior, jnp.float32)
 
     def scale(obs):
         return factors[option_of_meta_input(hcfg, alpha, obs)]
