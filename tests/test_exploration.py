@@ -138,7 +138,7 @@ def test_an_options_per_axis_noise_scales_only_that_options_draw():
     factors = np.ones_like(full)
     factors[1] = 0.25
     np.testing.assert_allclose(scaled, full * factors, rtol=1e-4, atol=1e-7)
-    with pytest.raises(ValueError, match="hierarchy.option_prior has 4 values for option 1 of a 3-D"):
+    with pytest.raises(ValueError, match="option_prior has 4 values for option 1 of a 3-D"):
         _agent(True, option_prior=(1, (1, 1, 1, 1), 1))
 
 

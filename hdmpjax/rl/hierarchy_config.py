@@ -44,10 +44,11 @@ class HierarchyConfig:
     every one of them, while the return is measured exactly (its only noise the later options'
     exploration)."""
     option_noise: tuple[float | tuple[float, ...], ...] = ()
-    """Factors of ``meta_noise`` per option (empty: 1 for every option); an entry may be a tuple,
-    that option's factors per leading goal dimension (``option_axis_table``). Pick-and-place explores
-    its two via-points ("lifted", "before the shelf"), which eq. 7 does not tie to a point,
-    wider than the grasp, release and destination goals, which it does (10 per cm)."""
+    """Factors of ``meta_noise`` per option (empty: 1 for every option); an entry may be a
+    tuple, that option's factors per leading goal dimension (``option_axis_table``).
+    Pick-and-place explores its two via-points ("lifted", "before the shelf"), which eq. 7 does
+    not tie to a point, wider than the grasp, release and destination goals, which it does (10
+    per cm)."""
     goal_axis_noise: tuple[float, ...] = ()
     """Factors of the goal noise per leading goal dimension (empty: 1; the rest keep 1), on top
     of ``option_noise``: e.g. ``(1, 1, 0.2)`` explores a goal's height 5x less than its
