@@ -66,7 +66,7 @@ class PickPlaceConfig(HRLConfig):
         split_exploration=True,
         option_noise=(1.0, 3.0, 3.0, 1.0, 1.0),
         goal_axis_noise=(1.0, 1.0, 0.2),
-        option_prior=(5.0, 0.01, 0.01, 5.0, 1.0),
+        option_prior=(5.0, (0.005, 0.005, 5e-5), (0.005, 0.005, 0.005), 5.0, 1.0),
     )
     """The meta-controller picks goal positions (as the paper's V-C meta does); its critic learns
     from Monte-Carlo option returns of episodes that move one goal with the rest greedy (see
@@ -75,15 +75,17 @@ class PickPlaceConfig(HRLConfig):
     explore 3 cm horizontally, the goals that eq. 7 ties to points 1 cm, and every goal's height
     a fifth of that. The grasp and release goals are held 5x harder than the others (meta
     prior 100: at 20 one seed's grasp goal drifted 7-10 mm off once the actors moved), the
-    via-points' horizontal position 100x more loosely (0.2) and every height 100x harder
-    (``meta.prior_axes``): eq. 7's shortcut is horizontal (the lifted point towards the shelf,
-    the before-shelf point towards the release), while a via-point below the release height
-    inside the shelf's radius pays the height term, which the critic misjudged. Over 8 seeds
-    (CPU, without physics, paired; docs/BENCHMARKS.md, "the via-points free in x-y, held in
-    height") the kept policy gains +5.3 over the pre-trained return on average against +3.4
-    with the via-points held alike in every axis, the last iterate +2.7 against +1.0; the mean
-    path 1.311 m against 1.327 m (shortest 1.213 m). At this config's own budget (5 seeds) the
-    kept gain is +6.0 against +4.0, above the pre-trained return on every seed either way."""
+    via-points' horizontal position 200x more loosely (0.1) and every height 100x harder
+    (``meta.prior_axes``) except the lifted point's (0.1): a via-point below the release height
+    inside the shelf's radius pays eq. 7's height term, which the critic misjudged, while the
+    lifted point lies 44 cm from the release, outside it, and the black-box optimum of the same
+    goals lowers it 4-7 cm. In a per-axis entry the dimensions past it (orientation, gripper:
+    not picked, ``meta_dims=3``, but outputs of the same network) keep the base weight 20.
+    Over 8 seeds (CPU, without physics, paired; docs/BENCHMARKS.md, "the shortcut is in the
+    goals") the kept policy gains +6.3 over the pre-trained return on average against +5.3
+    with session 20's factors (every height held, x-y 0.2), the last iterate +4.4 against +2.7,
+    the mean path 1.287 m against 1.311 m; at this config's own budget (5 seeds) +7.9 against
+    +6.0 and 1.271 m against 1.295 m, above the pre-trained return on every seed."""
     sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
     meta: DDPGConfig = DDPGConfig(
         actor_lr=3e-4,
@@ -98,8 +100,9 @@ class PickPlaceConfig(HRLConfig):
     unscaled term one such exploring episode made the meta critic's Q jump and the grasp goal
     move 6-24 cm. The meta-critic sees the goal as its offset from the pre-trained one
     (``residual_critic``: standardised by the centimetre exploration, not by the goals' spread
-    over the options), and prior 20 (100 for the grasp and release, 0.2 for the via-points: the
-    factors of ``hierarchy.option_prior``; every goal's height 100x that: ``prior_axes``) holds
+    over the options), and prior 20 (100 for the grasp and release, 0.1 for the via-points'
+    horizontal position: the factors of ``hierarchy.option_prior``; heights 100x:
+    ``prior_axes``) holds
     the goals while the critic's gradient moves them (prior 5 on every goal: a larger first-update
     dip; CPU study in docs/BENCHMARKS.md)."""
     train: TrainConfig = TrainConfig(
