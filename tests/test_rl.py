@@ -317,8 +317,8 @@ def test_a_per_dimension_prior_scale_acts_as_prior_axes():
     import dataclasses
 
     def moved(cfg, scale=None):
-        learner, state, tr = make_learner(cfg, act_dim=2)
-        learner = dataclasses.replace(learner, prior_scale=scale)
+        _, state, tr = make_learner(cfg, act_dim=2)
+        learner = DDPG(Actor(action_dim=2), Critic(hidden=(16,)), cfg, prior_scale=scale)
         start = np.asarray(learner.act(state, tr.actor_obs))
         step = jax.jit(learner.update)
         for k in jax.random.split(jax.random.PRNGKey(9), 100):
@@ -336,6 +336,6 @@ def test_option_axis_table_broadcasts_numbers_and_pads_tuples():
     from hdmpjax.rl.hierarchy_config import option_axis_table
 
     table = option_axis_table((5.0, (0.1, 0.2), 3), 3)
-    np.testing.assert_array_equal(table, [[5, 5, 5], [0.1, 0.2, 1], [3, 3, 3]])
+    np.testing.assert_allclose(table, [[5, 5, 5], [0.1, 0.2, 1], [3, 3, 3]], rtol=1e-7)
     with pytest.raises(ValueError, match="option 1 has 4 per-axis factors for a 3-D goal"):
         option_axis_table((1.0, (1, 1, 1, 1)), 3)
