@@ -147,7 +147,7 @@ def option_of_meta_input(cfg: HierarchyConfig, alpha: float, obs: Array) -> Arra
 def option_axis_table(values: tuple, dim: int) -> np.ndarray:
     """(K, dim) factors per option and goal dimension from a per-option tuple whose entries are a
     number (every dimension) or a tuple of the leading dimensions' factors (the rest 1): e.g.
-    ``(1, (3, 3, 15), 3)`` explores option 2's height 5x more than its other dimensions."""
+    ``(1, (3, 3, 15), 3)`` explores option 1's height (counted from 0) 5x more than its x and y."""
     rows = []
     for k, value in enumerate(values):
         if isinstance(value, (tuple, list)):

@@ -102,9 +102,8 @@ class PickPlaceConfig(HRLConfig):
     (``residual_critic``: standardised by the centimetre exploration, not by the goals' spread
     over the options), and prior 20 (100 for the grasp and release, 0.1 for the via-points'
     horizontal position: the factors of ``hierarchy.option_prior``; heights 100x:
-    ``prior_axes``) holds
-    the goals while the critic's gradient moves them (prior 5 on every goal: a larger first-update
-    dip; CPU study in docs/BENCHMARKS.md)."""
+    ``prior_axes``) holds the goals while the critic's gradient moves them (prior 5 on every
+    goal: a larger first-update dip; CPU study in docs/BENCHMARKS.md)."""
     train: TrainConfig = TrainConfig(
         num_envs=128,
         iterations=30,
