@@ -86,10 +86,12 @@ def test_split_exploration_feeds_the_meta_buffer_from_half_the_episodes_only():
 
 
 def test_noise_groups_move_their_options_together_and_feed_from_the_groups_first_option():
-    def offsets(groups):
+    def offsets(groups, shared=True):
         # goal offsets from greedy when only option 1 explores, and when only option 2 does:
         # either way the options before it are greedy, so the offset is that option's draw
-        cfg, demo, agent, sub, meta = _agent(True, noise_groups=groups, option_noise=(1, 1, 2))
+        cfg, demo, agent, sub, meta = _agent(
+            True, noise_groups=groups, option_noise=(1, 1, 2), shared_group_draw=shared
+        )
         state = _untrained(agent, sub, meta)
         x0, key = jnp.asarray(demo[0], jnp.float32), jax.random.PRNGKey(3)
         greedy = agent.episode(state, _reward, x0, key, 0.0).goals
@@ -100,8 +102,9 @@ def test_noise_groups_move_their_options_together_and_feed_from_the_groups_first
     first, second = offsets((0, 1, 1))
     assert np.linalg.norm(first) > 1e-3
     np.testing.assert_allclose(second, 2.0 * first, rtol=1e-4, atol=1e-7)  # one draw, factor 2
-    first, second = offsets(())
-    assert np.linalg.norm(second - 2.0 * first) > 1e-3  # without groups: draws of their own
+    for groups, shared in (((), True), ((0, 1, 1), False)):  # draws of their own
+        first, second = offsets(groups, shared)
+        assert np.linalg.norm(first) > 1e-3 and np.linalg.norm(second - 2.0 * first) > 1e-3
 
     # 6 episodes take the groups {0}, {1, 2} in turn: the meta-exploring episodes 0-2 move
     # option 0 | options 1 and 2 | option 0 and, with the greedy tail, store 3 + 2 + 3

@@ -109,7 +109,7 @@ class HierarchicalAgent(NamedTuple):
             factor = 1.0
             if cfg.option_noise:  # (dim,): option k's factor per goal dimension
                 factor = jnp.asarray(option_axis_table(cfg.option_noise, dim))[k]
-            if cfg.noise_groups:  # the same draw for every option of k's group
+            if cfg.noise_groups and cfg.shared_group_draw:  # one draw for k's whole group
                 key_goal = jax.random.fold_in(goal_key, jnp.asarray(cfg.noise_groups)[k])
             factor = factor * axis_factors(cfg.goal_axis_noise, dim)
             goal_noise = explore[k] * factor * cfg.meta_noise * jax.random.normal(key_goal, (dim,))

@@ -86,6 +86,11 @@ class HierarchyConfig:
     own, a function of its goal alone. Pick-and-place's shortcut moves its two via-points at
     once; grouping them, ``(0, 1, 1, 2, 3)``, was measured and made the path longer, so it is not
     a default (docs/BENCHMARKS.md, "the via-points explored together")."""
+    shared_group_draw: bool = True
+    """With ``noise_groups``: True, the options of a group get one shared draw; False, each its
+    own (the group's options still explore in the same episodes). A shared draw moves the two
+    via-points the same way, while pick-and-place's shortcut moves them in different directions
+    (the lifted point down, the before-shelf point back)."""
     meta_phase_basis: bool = False
     """False: the meta-actor sees the canonical phase ``s`` (the paper's input, one number). True:
     it sees ``s`` through one Gaussian bump per option, centred at the option's start phase
