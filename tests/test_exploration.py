@@ -111,6 +111,18 @@ def test_noise_groups_move_their_options_together_and_feed_from_the_groups_first
     assert int(_one_chunk(True, noise_groups=(0, 1, 1)).meta_buffer.size) == 3 + 2 + 3
 
 
+def test_option_turns_and_meta_share_set_which_episodes_explore_which_goal():
+    # 6 episodes of 3 options, greedy tail: an episode moving option j stores 3 - j transitions.
+    # turns (2, 1, 1): the 3 meta episodes move options 0, 0, 1 (3 + 3 + 2); share 1: all six
+    # episodes explore goals, options 0, 1, 2, 0, 1, 2 (3 + 2 + 1, twice)
+    assert int(_one_chunk(True, option_turns=(2, 1, 1)).meta_buffer.size) == 3 + 3 + 2
+    assert int(_one_chunk(True, meta_share=1.0).meta_buffer.size) == 2 * (3 + 2 + 1)
+    with pytest.raises(ValueError, match="option_turns must be 3 positive counts"):
+        _agent(True, option_turns=(1, 0, 1))
+    with pytest.raises(ValueError, match="meta_share must be in"):
+        _agent(True, meta_share=0.0)
+
+
 def test_goal_axis_noise_scales_each_goal_dimension_of_the_draw():
     """``hierarchy.goal_axis_noise=(1, 0.25)``: the same draw, its second dimension a quarter and
     the dimensions past the tuple unscaled."""

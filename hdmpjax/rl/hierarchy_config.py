@@ -91,6 +91,14 @@ class HierarchyConfig:
     own (the group's options still explore in the same episodes). A shared draw moves the two
     via-points the same way, while pick-and-place's shortcut moves them in different directions
     (the lifted point down, the before-shelf point back)."""
+    meta_share: float = 0.5
+    """With ``split_exploration``: the share of each iteration's episodes that explore the goals
+    (the first ``round(meta_share * num_envs)``); the rest explore the forcing terms."""
+    option_turns: tuple[int, ...] = ()
+    """With ``split_exploration``: how many of the goal-exploring episodes each option (or each
+    of ``noise_groups``, in the order of their labels) takes per cycle (empty: one each).
+    ``(1, 3, 3, 1, 1)`` gives pick-and-place's two via-points, which eq. 7 ties to no point and
+    the meta-critic must learn over 3 cm, three times the episodes of each other goal."""
     meta_phase_basis: bool = False
     """False: the meta-actor sees the canonical phase ``s`` (the paper's input, one number). True:
     it sees ``s`` through one Gaussian bump per option, centred at the option's start phase

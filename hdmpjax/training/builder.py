@@ -99,6 +99,15 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
             if values and len(values) != len(ends):
                 count = f"{len(values)} values for {len(ends)} options"
                 raise ValueError(f"hierarchy.{name} has {count}")
+        groups = len(set(hcfg.noise_groups)) if hcfg.noise_groups else len(ends)
+        turns = hcfg.option_turns
+        if turns and (len(turns) != groups or min(turns) < 1):
+            raise ValueError(
+                f"hierarchy.option_turns must be {groups} positive counts (one per option or "
+                f"noise group), got {turns}"
+            )
+        if not 0.0 < hcfg.meta_share <= 1.0:
+            raise ValueError(f"hierarchy.meta_share must be in (0, 1], got {hcfg.meta_share}")
     dim = demo.shape[1]
     for name in ("option_noise", "option_prior"):
         for k, value in enumerate(getattr(hcfg, name)):

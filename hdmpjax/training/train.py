@@ -171,9 +171,9 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
     def exploration(explore: Array | float) -> tuple[Array, Array]:
         """Noise scales (num_envs, K + 1) of the exploring episodes (``HierarchicalAgent.episode``)
         and which of their K meta transitions feed the meta buffer, (num_envs, K) bool: all, or
-        with ``split_exploration`` those of the first half of the episodes, each of which moves
-        the goals of one option j, or of one of ``noise_groups`` (j its first option), taking them
-        in turn, and no forcing term; of such an episode, with Monte-Carlo option returns and
+        with ``split_exploration`` those of the first ``meta_share`` of the episodes, each of
+        which moves the goals of one option j, or of one of ``noise_groups`` (j its first option),
+        taking them in turn (``option_turns`` times each), and no forcing term; of such an episode, with Monte-Carlo option returns and
         ``greedy_tail``, only the options k >= j (see ``HierarchyConfig.greedy_tail``)."""
         hcfg = agent.config
         num_options = len(hcfg.segment_ends)
@@ -183,10 +183,12 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         group = np.asarray(hcfg.noise_groups or range(num_options))
         groups = np.unique(group)
         first = np.asarray([np.flatnonzero(group == g)[0] for g in groups])
+        turns = np.asarray(hcfg.option_turns or np.ones(len(groups), int))
+        cycle = jnp.asarray(np.repeat(np.arange(len(groups)), turns))  # a group per slot
         episode = jnp.arange(cfg.num_envs)
-        meta = episode < cfg.num_envs // 2
+        meta = episode < round(hcfg.meta_share * cfg.num_envs)
         option = jnp.arange(num_options)[None]
-        moved = (episode % len(groups))[:, None]  # which group the episode explores
+        moved = cycle[episode % len(cycle)][:, None]  # which group the episode explores
         moves = jnp.asarray(group)[None] == jnp.asarray(groups)[moved]
         goal_scales = jnp.where(meta[:, None] & moves, scales[:, :-1], 0.0)
         forcing_scale = jnp.where(meta, 0.0, scales[:, -1])
