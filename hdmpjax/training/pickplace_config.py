@@ -110,7 +110,7 @@ class PickPlaceConfig(HRLConfig):
         iterations_per_chunk=5,
         sub_updates=64,
         meta_updates=32,
-        actor_delay=5,
+        actor_delay=2,
         sub_buffer=700_000,
         meta_buffer=1_600,
         time_limit_s=420.0,
@@ -119,7 +119,11 @@ class PickPlaceConfig(HRLConfig):
     420 s of pre-training + compile + training on one H100, so the whole run with its
     evaluation ends within 10 minutes. The meta buffer holds the last 5 iterations' option
     returns (64 meta episodes x 5 options each): Monte-Carlo returns of older greedy policies
-    go stale."""
+    go stale. The actors move from iteration 2 (the critics fitted on two iterations' data,
+    the kept policy the floor): the goals move a few millimetres per iteration and a longer
+    run keeps shortening the path (90 iterations: 1.223 m, CPU), so each iteration counts; 2
+    instead of 5 gave +7.8 against +6.3 on 8 seeds and 1.256 m against 1.287 m (CPU without
+    physics; docs/BENCHMARKS.md, "every iteration counts")."""
 
 
 def object_position(cfg: PickPlaceConfig) -> tuple[float, float, float]:
