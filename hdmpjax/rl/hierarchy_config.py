@@ -90,15 +90,18 @@ class HierarchyConfig:
     """With ``noise_groups``: True, the options of a group get one shared draw; False, each its
     own (the group's options still explore in the same episodes). A shared draw moves the two
     via-points the same way, while pick-and-place's shortcut moves them in different directions
-    (the lifted point down, the before-shelf point back)."""
+    (the lifted point down, the before-shelf point back). Own draws were measured there and do
+    not help either (docs/BENCHMARKS.md, "every iteration counts")."""
     meta_share: float = 0.5
     """With ``split_exploration``: the share of each iteration's episodes that explore the goals
-    (the first ``round(meta_share * num_envs)``); the rest explore the forcing terms."""
+    (the first ``round(meta_share * num_envs)``); the rest explore the forcing terms. 0.75 on
+    pick-and-place was measured and is no better than 0.5."""
     option_turns: tuple[int, ...] = ()
     """With ``split_exploration``: how many of the goal-exploring episodes each option (or each
     of ``noise_groups``, in the order of their labels) takes per cycle (empty: one each).
     ``(1, 3, 3, 1, 1)`` gives pick-and-place's two via-points, which eq. 7 ties to no point and
-    the meta-critic must learn over 3 cm, three times the episodes of each other goal."""
+    the meta-critic must learn over 3 cm, three times the episodes of each other goal; measured,
+    it made the path longer, so it is not a default (docs/BENCHMARKS.md)."""
     meta_phase_basis: bool = False
     """False: the meta-actor sees the canonical phase ``s`` (the paper's input, one number). True:
     it sees ``s`` through one Gaussian bump per option, centred at the option's start phase

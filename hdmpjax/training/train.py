@@ -173,8 +173,9 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         and which of their K meta transitions feed the meta buffer, (num_envs, K) bool: all, or
         with ``split_exploration`` those of the first ``meta_share`` of the episodes, each of
         which moves the goals of one option j, or of one of ``noise_groups`` (j its first option),
-        taking them in turn (``option_turns`` times each), and no forcing term; of such an episode, with Monte-Carlo option returns and
-        ``greedy_tail``, only the options k >= j (see ``HierarchyConfig.greedy_tail``)."""
+        taking them in turn (``option_turns`` times each), and no forcing term; of such an
+        episode, with Monte-Carlo option returns and ``greedy_tail``, only the options k >= j
+        (see ``HierarchyConfig.greedy_tail``)."""
         hcfg = agent.config
         num_options = len(hcfg.segment_ends)
         scales = jnp.full((cfg.num_envs, num_options + 1), explore, jnp.float32)
