@@ -94,7 +94,7 @@ class HierarchyConfig:
     not help either (docs/BENCHMARKS.md, "every iteration counts")."""
     meta_share: float = 0.5
     """With ``split_exploration``: the share of each iteration's episodes that explore the goals
-    (the first ``round(meta_share * num_envs)``); the rest explore the forcing terms. 0.75 on
+    (the first ``floor(meta_share * num_envs)``); the rest explore the forcing terms. 0.75 on
     pick-and-place was measured and is no better than 0.5."""
     option_turns: tuple[int, ...] = ()
     """With ``split_exploration``: how many of the goal-exploring episodes each option (or each

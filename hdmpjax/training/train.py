@@ -187,7 +187,7 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         turns = np.asarray(hcfg.option_turns or np.ones(len(groups), int))
         cycle = jnp.asarray(np.repeat(np.arange(len(groups)), turns))  # a group per slot
         episode = jnp.arange(cfg.num_envs)
-        meta = episode < round(hcfg.meta_share * cfg.num_envs)
+        meta = episode < int(hcfg.meta_share * cfg.num_envs)  # floor: half is num_envs // 2
         option = jnp.arange(num_options)[None]
         moved = cycle[episode % len(cycle)][:, None]  # which group the episode explores
         moves = jnp.asarray(group)[None] == jnp.asarray(groups)[moved]
