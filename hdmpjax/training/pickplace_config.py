@@ -82,10 +82,11 @@ class PickPlaceConfig(HRLConfig):
     goals lowers it 4-7 cm. In a per-axis entry the dimensions past it (orientation, gripper:
     not picked, ``meta_dims=3``, but outputs of the same network) keep the base weight 20.
     Over 8 seeds (CPU, without physics, paired, the actors then moving from iteration 5;
-    docs/BENCHMARKS.md, "the shortcut is in the goals") the kept policy gains +6.3 over the pre-trained return on average against +5.3
-    with every height held and the via-points' x-y at 0.2, the last iterate +4.4 against +2.7,
-    the mean path 1.287 m against 1.311 m; at this config's own budget (5 seeds) +7.9 against
-    +6.0 and 1.271 m against 1.295 m, above the pre-trained return on every seed."""
+    docs/BENCHMARKS.md, "the shortcut is in the goals") the kept policy gains +6.3 over the
+    pre-trained return on average against +5.3 with every height held and the via-points' x-y at
+    0.2, the last iterate +4.4 against +2.7, the mean path 1.287 m against 1.311 m; at this
+    config's own budget (5 seeds) +7.9 against +6.0 and 1.271 m against 1.295 m, above the
+    pre-trained return on every seed."""
     sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
     meta: DDPGConfig = DDPGConfig(
         actor_lr=3e-4,
