@@ -317,8 +317,8 @@ def test_a_per_dimension_prior_scale_acts_as_prior_axes():
     import dataclasses
 
     def moved(cfg, scale=None):
-        _, state, tr = make_learner(cfg, act_dim=2)
-        learner = DDPG(Actor(action_dim=2), Critic(hidden=(16,)), cfg, prior_scale=scale)
+        learner, state, tr = make_learner(cfg, act_dim=2)
+        learner = learner._replace(prior_scale=scale)
         start = np.asarray(learner.act(state, tr.actor_obs))
         step = jax.jit(learner.update)
         for k in jax.random.split(jax.random.PRNGKey(9), 100):
