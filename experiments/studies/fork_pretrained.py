@@ -10,6 +10,10 @@ pre-training would give, at none of its cost (11 of the 14 minutes of a CPU pick
 study run). A key that changes the state's shapes (a buffer size) is refused by the restore
 (``checkpoint.ShapeMismatch``, naming the array); one that changes only its values (the
 exploration of the critics' probe batch) is not detected: do not fork on those.
+
+``--new-critics`` (pick-and-place runs): keep only the pre-trained actors and build the critics
+and buffers for NEW's config (``init(keys, actors)``), for keys that change the critics'
+networks (``meta.critic_head``, ``meta.ensemble``); the probe episodes are then NEW's own.
 """
 
 from __future__ import annotations
@@ -23,8 +27,34 @@ from hdmpjax import registry
 from hdmpjax.overrides import to_dict
 
 
-def fork(run: Path, new: Path, extra: list[str]) -> None:
+def new_critics(run: Path, new: Path, source_overrides: list[str], cfg) -> None:
+    """NEW's pre-trained state: RUN's actors, critics and buffers initialised for ``cfg``."""
+    import jax
+
+    from hdmpjax.training import checkpoint
+    from hdmpjax.training.pickplace import demonstration, make_pickplace
+
+    if not hasattr(cfg, "case"):
+        sys.exit("error: --new-critics is for pick-and-place runs")
+    _, source = registry.load(json.loads((run / "run.json").read_text())["experiment"],
+                              source_overrides)  # fmt: skip
+    keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
+    old_init = make_pickplace(source, demonstration(source)).init
+    states, losses, _ = checkpoint.restore(
+        run / "checkpoints" / "hrl_pretrained", jax.eval_shape(old_init, keys)
+    )
+    actors = (states.agent.sub.actor, states.agent.meta.actor)
+    init = make_pickplace(cfg, demonstration(cfg)).init
+    fresh, report, positions = jax.block_until_ready(init(keys, actors))
+    report = {**report, "sub_loss": losses["sub_loss"], "meta_loss": losses["meta_loss"]}
+    target = new / "checkpoints" / "hrl_pretrained"
+    shutil.rmtree(target)
+    checkpoint.save(target, 0, (fresh, report, positions), keep=1)
+
+
+def fork(run: Path, new: Path, extra: list[str], critics: bool = False) -> None:
     record = json.loads((run / "run.json").read_text())
+    source_overrides = list(record["overrides"])
     record["overrides"] = [*record["overrides"], *extra]
     _, cfg = registry.load(record["experiment"], record["overrides"])  # unknown keys named
     if new.exists():
@@ -39,10 +69,14 @@ def fork(run: Path, new: Path, extra: list[str]) -> None:
         shutil.copy2(run / record["demo"]["file"], new / record["demo"]["file"])
     (new / "run.json").write_text(json.dumps(record))
     (new / "config.json").write_text(json.dumps(to_dict(cfg), indent=2))
+    if critics:
+        new_critics(run, new, source_overrides, cfg)
     print(f"{new}: {', '.join(p.name for p in pretrained)}; now hdmpjax train --resume {new}")
 
 
 if __name__ == "__main__":
     if len(sys.argv) < 3:
         sys.exit(__doc__.split("\n\n")[1])
-    fork(Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3:])
+    flag = "--new-critics" in sys.argv
+    args = [a for a in sys.argv[1:] if a != "--new-critics"]
+    fork(Path(args[0]), Path(args[1]), args[2:], flag)

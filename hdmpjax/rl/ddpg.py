@@ -96,6 +96,12 @@ class DDPGConfig:
     to 1.6-3.2 return per metre, but the goals then held only under a 20x stronger meta prior
     (``experiments/studies/pickplace_critic_check.py``; docs/BENCHMARKS.md). Off by default."""
 
+    critic_head: str = "mlp"
+    """``mlp``: ``Q`` an MLP of ``(o, a)`` (``networks.Critic``); ``quadratic``: ``Q`` quadratic
+    in the action with the coefficients an MLP of ``o`` (``networks.QuadraticCritic``, Gu et al.
+    2016's normalized advantage function), a local model whose action gradient holds beyond the
+    exploring actions it was fitted on."""
+
     ensemble: int = 0
     """> 0: this many critics, independently initialised and trained on the same batches; the
     actor ascends their mean (an ensemble's mean Q has a lower-variance action gradient than one

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
 
@@ -63,6 +64,39 @@ class Critic(nn.Module):
         in_mean = _constant(self, "in_mean", 0.0, x.shape[-1], x.ndim)
         in_std = _constant(self, "in_std", 1.0, x.shape[-1], x.ndim)
         return MLP(self.hidden, 1)((x - in_mean) / in_std)[..., 0]
+
+
+class QuadraticCritic(nn.Module):
+    """Action value quadratic in the action, the normalized advantage function of Gu et al.
+    (2016, eqs. 7-9): ``Q(o, a) = V(o) + b(o)^T u - 1/2 |L(o)^T u|^2`` with ``u`` the standardised
+    action (its first ``dims`` dimensions; all when -1), ``V, b, L`` heads of one MLP on the
+    standardised observation and ``L`` lower-triangular with a softplus diagonal, so the value has
+    one maximum ``u* = (L L^T)^-1 b`` per observation. Where the critic's data are a few
+    exploring actions around the current policy's (the meta-controller's goals), this is a local
+    model that is right away from the samples wherever the return is close to quadratic, as a
+    black-box method's update assumes; an MLP in ``(o, a)`` is free to bend between and past them.
+    Same inputs and constants as ``Critic``."""
+
+    action_dim: int
+    dims: int = -1
+    hidden: Sequence[int] = (128, 128, 128)
+
+    @nn.compact
+    def __call__(self, obs: Array, action: Array) -> Array:
+        x = jnp.concatenate([obs, action], axis=-1)
+        in_mean = _constant(self, "in_mean", 0.0, x.shape[-1], x.ndim)
+        in_std = _constant(self, "in_std", 1.0, x.shape[-1], x.ndim)
+        z = (x - in_mean) / in_std
+        n = self.action_dim if self.dims < 0 else self.dims
+        z_obs, u = z[..., : obs.shape[-1]], z[..., obs.shape[-1] : obs.shape[-1] + n]
+        heads = MLP(self.hidden, 1 + n + n * (n + 1) // 2)(z_obs)
+        value, b, entries = heads[..., 0], heads[..., 1 : 1 + n], heads[..., 1 + n :]
+        rows, cols = np.tril_indices(n)
+        lower = jnp.zeros(heads.shape[:-1] + (n, n)).at[..., rows, cols].set(entries)
+        diag = jnp.arange(n)
+        lower = lower.at[..., diag, diag].set(nn.softplus(lower[..., diag, diag]) + 1e-3)
+        v = jnp.einsum("...ij,...i->...j", lower, u)  # L^T u
+        return value + jnp.sum(b * u, axis=-1) - 0.5 * jnp.sum(v**2, axis=-1)
 
 
 def _stats(x: Array, floor: float) -> tuple[Array, Array]:

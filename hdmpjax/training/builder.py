@@ -27,7 +27,7 @@ from hdmpjax.rl.hierarchy_config import (
     option_axis_table,
     option_of_meta_input,
 )
-from hdmpjax.rl.networks import Actor, Critic
+from hdmpjax.rl.networks import Actor, Critic, QuadraticCritic
 from hdmpjax.rl.pretrain import option_targets
 from hdmpjax.rl.regression import fit_actor
 from hdmpjax.tasks.via_point import ViaPointTask
@@ -125,10 +125,10 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
     phases = targets.meta_inputs  # (K, 1) the start phases; the meta actor's input from them
     targets = targets._replace(meta_inputs=meta_actor_input(hcfg, system.alpha, phases))
     agent = HierarchicalAgent(
-        sub=DDPG(Actor(action_dim=dim), Critic(), cfg.sub),
+        sub=DDPG(Actor(action_dim=dim), make_critic(cfg.sub, dim), cfg.sub),
         meta=DDPG(
             Actor(action_dim=dim),
-            Critic(),
+            make_critic(cfg.meta, dim, hcfg.meta_dims),
             cfg.meta,
             low=jnp.asarray(demo.min(axis=0) - cfg.goal_margin, jnp.float32),
             high=jnp.asarray(demo.max(axis=0) + cfg.goal_margin, jnp.float32),
@@ -144,6 +144,19 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
         plant=plant,
     )
     return agent, targets
+
+
+CRITIC_HEADS = ("mlp", "quadratic")
+
+
+def make_critic(cfg: DDPGConfig, action_dim: int, dims: int = -1) -> Critic | QuadraticCritic:
+    """The critic network that ``cfg.critic_head`` names; a quadratic one over the first ``dims``
+    action dimensions (those a learner picks; -1: all)."""
+    if cfg.critic_head == "mlp":
+        return Critic()
+    if cfg.critic_head == "quadratic":
+        return QuadraticCritic(action_dim=action_dim, dims=dims)
+    raise ValueError(f"unknown critic_head {cfg.critic_head!r}; choose from {CRITIC_HEADS}")
 
 
 def option_prior_scale(hcfg: HierarchyConfig, alpha: float, dim: int | None = None):
@@ -172,7 +185,10 @@ class Run(NamedTuple):
 
     agent: Any
     init: Callable
-    """``init(keys) -> (states, pretrain_losses, pretrained_positions)``."""
+    """``init(keys, actors=None) -> (states, pretrain_losses, pretrained_positions)``: the actors
+    pre-trained on the demo, or ``actors = (sub_actors, meta_actors)`` (stacked over seeds, as
+    the states hold them) taken as they are, with critics and buffers initialised for them (the
+    losses then NaN)."""
     chunk: Callable
     """``chunk(states) -> (states, metrics)``: ``train.chunk_iterations`` iterations."""
     evaluate: Callable
@@ -214,9 +230,14 @@ def make_run(
             metrics = lambda episode: cfg.task.distances(episode.positions, goal)  # noqa: E731
         return reward, metrics, make_trainer(agent, reward, metrics, x0, cfg.train)
 
-    def init_one(key: Array, goal: Array):
+    def init_one(key: Array, goal: Array, actors=None):
         _, metrics, trainer = trainer_for(goal)
         key_sub, key_meta, key_init = jax.random.split(key, 3)
+        if actors is not None:  # pre-trained elsewhere: the critics and buffers built anew
+            state, pre = trainer.init(key_init, *actors)
+            report = {"sub_loss": jnp.nan, "meta_loss": jnp.nan}
+            report |= {f"pretrained_{k}": v for k, v in metrics(pre).items()}
+            return state, report, pre.positions
         sub_actor, sub_losses = fit_actor(
             key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets, cfg.pretrain_iters
         )
@@ -232,7 +253,7 @@ def make_run(
         report |= {f"pretrained_{k}": v for k, v in metrics(pre).items()}
         return state, report, pre.positions
 
-    init = jax.jit(lambda keys: jax.vmap(init_one)(keys, goals))
+    init = jax.jit(lambda keys, actors=None: jax.vmap(init_one)(keys, goals, actors))
     chunk = jax.jit(
         lambda states: jax.vmap(lambda s, g: trainer_for(g)[2].chunk(s))(states, goals),
         donate_argnums=0,

@@ -95,6 +95,7 @@ class PickPlaceConfig(HRLConfig):
         prior_axes=(1.0, 1.0, 100.0),
         normalize_q=True,
         residual_critic=True,
+        critic_head="quadratic",
     )
     """Both actors are held near their pre-trained outputs, with the Q term scaled by 1/mean|Q|
     (TD3+BC): a dropped object costs 50 per second of G(t) against returns of -36, and with the
@@ -104,7 +105,12 @@ class PickPlaceConfig(HRLConfig):
     over the options), and prior 20 (100 for the grasp and release, 0.1 for the via-points'
     horizontal position: the factors of ``hierarchy.option_prior``; heights 100x:
     ``prior_axes``) holds the goals while the critic's gradient moves them (prior 5 on every
-    goal: a larger first-update dip; CPU study in docs/BENCHMARKS.md)."""
+    goal: a larger first-update dip; CPU study in docs/BENCHMARKS.md). The meta-critic is
+    quadratic in the goal offset (``critic_head="quadratic"``, a normalized advantage function:
+    a local model of each option's return fitted on its goal-exploring episodes): with the MLP
+    critic the goals moved ~1 mm of path per iteration; with this one the run at this budget
+    shortens the path to 1.22 m against 1.26 m (5 seeds), and the 4-seed study to 1.15 m
+    against 1.27 m (CPU without physics; docs/BENCHMARKS.md, "a quadratic meta-critic")."""
     train: TrainConfig = TrainConfig(
         num_envs=128,
         iterations=30,
