@@ -45,12 +45,16 @@ def test_quadratic_critic_finds_an_optimum_three_exploration_widths_away():
     target = -1e4 * np.sum((action - optima[option]) ** 2, axis=1) + 0.01 * rng.standard_normal(n)
     critic = QuadraticCritic(action_dim=3, hidden=(32,))
     variables = fit(critic, jnp.asarray(obs), jnp.asarray(action), jnp.asarray(target))
+
+    def value(a, o):
+        return critic.apply(variables, o[None], a[None])[0]
+
     for k in range(2):
-        o = jnp.eye(2)[k][None]
-        grad = jax.grad(lambda a: critic.apply(variables, o, a[None])[0])(jnp.zeros(3))
+        o = jnp.eye(2)[k]
+        grad = jax.grad(value)(jnp.zeros(3), o)
         cosine = grad @ optima[k] / (jnp.linalg.norm(grad) * np.linalg.norm(optima[k]))
         assert cosine > np.cos(np.radians(5.0)), (k, grad)
-        hessian = jax.hessian(lambda a: critic.apply(variables, o, a[None])[0])(jnp.zeros(3))
+        hessian = jax.hessian(value)(jnp.zeros(3), o)
         a = -jnp.linalg.solve(hessian, grad)  # the fitted model's maximum
         assert np.linalg.norm(a - optima[k]) < 1e-3, (k, a)
 
