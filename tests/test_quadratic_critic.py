@@ -7,9 +7,12 @@ import numpy as np
 import optax
 import pytest
 
+from hdmpjax.demo.generators import viapoint_line
+from hdmpjax.overrides import apply_overrides
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.networks import QuadraticCritic, init_critic
-from hdmpjax.training.builder import make_critic
+from hdmpjax.training.builder import make_critic, make_run
+from hdmpjax.training.viapoint import ViaPointConfig
 
 
 def fit(critic, obs, action, target, steps=2000):
@@ -71,3 +74,25 @@ def test_quadratic_critic_ignores_action_dimensions_past_dims():
 def test_an_unknown_critic_head_is_named():
     with pytest.raises(ValueError, match="unknown critic_head 'cubic'"):
         make_critic(DDPGConfig(critic_head="cubic"), 3)
+
+
+def test_a_quadratic_meta_critic_trains_on_actors_pre_trained_with_the_mlp_one():
+    """``init(keys, actors)``: the actors kept bit for bit, the critics built for the config (a
+    quadratic meta-critic's last layer: 1 + n + n(n + 1) / 2 outputs), and a chunk trains."""
+    tiny = ["seeds=1", "pretrain_iters=2", "goal_copies=1", "train.num_envs=2",
+            "train.iterations=1", "train.sub_updates=2", "train.meta_updates=2"]  # fmt: skip
+    demo = viapoint_line(0).position
+    keys = jax.random.split(jax.random.PRNGKey(0), 1)
+    _, init, _, _ = make_run(apply_overrides(ViaPointConfig(), tiny), demo, hierarchical=True)
+    before = init(keys)[0].agent
+    cfg = apply_overrides(ViaPointConfig(), [*tiny, "meta.critic_head=quadratic"])
+    _, init, chunk, _ = make_run(cfg, demo, hierarchical=True)
+    states, report, _ = init(keys, (before.sub.actor, before.meta.actor))
+    jax.tree_util.tree_map(np.testing.assert_array_equal, states.agent.meta.actor,
+                           before.meta.actor)  # fmt: skip
+    n = demo.shape[1]
+    last = states.agent.meta.critic["params"]["MLP_0"]["Dense_3"]["kernel"]
+    assert last.shape[-1] == 1 + n + n * (n + 1) // 2
+    assert np.isnan(report["sub_loss"]).all()
+    states, metrics = chunk(states)
+    assert all(np.isfinite(leaf).all() for leaf in jax.tree_util.tree_leaves(metrics))

@@ -18,6 +18,7 @@ networks (``meta.critic_head``, ``meta.ensemble``); the probe episodes are then 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import sys
@@ -52,9 +53,38 @@ def new_critics(run: Path, new: Path, source_overrides: list[str], cfg) -> None:
     checkpoint.save(target, 0, (fresh, report, positions), keep=1)
 
 
+def pinned(run: Path, record: dict) -> list[str]:
+    """RUN's overrides plus ``key=value`` for every key whose default changed since RUN was
+    made, so that RUN's config is rebuilt as it ran: the value in RUN's ``config.json``, or for
+    a key added since, its class default (a new option's default keeps the computation before
+    it; a config may since have set another, as ``pickplace`` did ``meta.critic_head``)."""
+    _, now = registry.load(record["experiment"], record["overrides"])
+    saved = json.loads((run / "config.json").read_text())
+    extra = []
+
+    def walk(node, stored: dict, prefix: str) -> None:
+        for field in dataclasses.fields(node):
+            key, value = f"{prefix}{field.name}", getattr(node, field.name)
+            if dataclasses.is_dataclass(value):
+                walk(value, stored.get(field.name, {}), f"{key}.")
+                continue
+            if field.name in stored:
+                old = stored[field.name]
+                old = tuple(old) if isinstance(old, list) else old
+            elif field.default is not dataclasses.MISSING:
+                old = field.default
+            else:
+                continue
+            if json.loads(json.dumps(old)) != json.loads(json.dumps(value)):
+                extra.append(f"{key}={old!r}")
+
+    walk(now, saved, "")
+    return [*record["overrides"], *extra]
+
+
 def fork(run: Path, new: Path, extra: list[str], critics: bool = False) -> None:
     record = json.loads((run / "run.json").read_text())
-    source_overrides = list(record["overrides"])
+    record["overrides"] = source_overrides = pinned(run, record)
     record["overrides"] = [*record["overrides"], *extra]
     _, cfg = registry.load(record["experiment"], record["overrides"])  # unknown keys named
     if new.exists():
