@@ -60,10 +60,15 @@ class Critic(nn.Module):
 
     @nn.compact
     def __call__(self, obs: Array, action: Array) -> Array:
-        x = jnp.concatenate([obs, action], axis=-1)
-        in_mean = _constant(self, "in_mean", 0.0, x.shape[-1], x.ndim)
-        in_std = _constant(self, "in_std", 1.0, x.shape[-1], x.ndim)
-        return MLP(self.hidden, 1)((x - in_mean) / in_std)[..., 0]
+        return MLP(self.hidden, 1)(_standardised(self, obs, action))[..., 0]
+
+
+def _standardised(module: nn.Module, obs: Array, action: Array) -> Array:
+    """``(concat(obs, action) - in_mean) / in_std`` with the critic's constants."""
+    x = jnp.concatenate([obs, action], axis=-1)
+    in_mean = _constant(module, "in_mean", 0.0, x.shape[-1], x.ndim)
+    in_std = _constant(module, "in_std", 1.0, x.shape[-1], x.ndim)
+    return (x - in_mean) / in_std
 
 
 class QuadraticCritic(nn.Module):
@@ -83,10 +88,7 @@ class QuadraticCritic(nn.Module):
 
     @nn.compact
     def __call__(self, obs: Array, action: Array) -> Array:
-        x = jnp.concatenate([obs, action], axis=-1)
-        in_mean = _constant(self, "in_mean", 0.0, x.shape[-1], x.ndim)
-        in_std = _constant(self, "in_std", 1.0, x.shape[-1], x.ndim)
-        z = (x - in_mean) / in_std
+        z = _standardised(self, obs, action)
         n = self.action_dim if self.dims < 0 else self.dims
         z_obs, u = z[..., : obs.shape[-1]], z[..., obs.shape[-1] : obs.shape[-1] + n]
         heads = MLP(self.hidden, 1 + n + n * (n + 1) // 2)(z_obs)
