@@ -73,7 +73,8 @@ def _standardised(module: nn.Module, obs: Array, action: Array) -> Array:
 
 class QuadraticCritic(nn.Module):
     """Action value quadratic in the action, the normalized advantage function of Gu et al.
-    (2016, eqs. 7-9): ``Q(o, a) = V(o) + b(o)^T u - 1/2 |L(o)^T u|^2`` with ``u`` the standardised
+    (2016), ``V - 1/2 (u - mu)^T P (u - mu)`` with ``P = L L^T``, written with ``b = P mu`` (and
+    the constant in V): ``Q(o, a) = V(o) + b(o)^T u - 1/2 |L(o)^T u|^2`` with ``u`` the standardised
     action (its first ``dims`` dimensions; all when -1), ``V, b, L`` heads of one MLP on the
     standardised observation and ``L`` lower-triangular with a softplus diagonal, so the value has
     one maximum ``u* = (L L^T)^-1 b`` per observation. Where the critic's data are a few

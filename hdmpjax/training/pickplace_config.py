@@ -109,8 +109,11 @@ class PickPlaceConfig(HRLConfig):
     quadratic in the goal offset (``critic_head="quadratic"``, a normalized advantage function:
     a local model of each option's return fitted on its goal-exploring episodes): with the MLP
     critic the goals moved ~1 mm of path per iteration; with this one the run at this budget
-    shortens the path to 1.22 m against 1.26 m (5 seeds), and the 4-seed study to 1.15 m
-    against 1.27 m (CPU without physics; docs/BENCHMARKS.md, "a quadratic meta-critic")."""
+    shortens the path to 1.22 m against 1.26 m (5 seeds, each above its pre-trained return,
+    all placing the cylinder in the C MuJoCo replay), an 8-seed study of 512 x 45 episodes to
+    1.17 m against 1.26 m, where 5 of 8 paths no longer place it (the arm or the cylinder hits
+    the shelf: without physics the learner cannot see it; CPU without physics;
+    docs/BENCHMARKS.md, "a quadratic meta-critic")."""
     train: TrainConfig = TrainConfig(
         num_envs=128,
         iterations=30,
