@@ -37,6 +37,10 @@ def test_kinematic_pickplace_measures_the_path_but_not_success(tmp_path):
 
     report = replay_run(tmp_path)
     assert len(report["seeds"]) == cfg.seeds
+    replay = summary["replay"]  # the run's own check (replay_check): the same C MuJoCo replay
+    assert replay["placed"] == cfg.seeds and replay["placed_per_seed"] == [
+        row["learned"]["placed"] for row in report["seeds"]
+    ]
     for row in report["seeds"]:
         for r in (row["pretrained"], row["learned"]):
             assert r["tracking_error_max_m"] < 0.02  # measured 11 mm (a 20k-step fit)

@@ -38,6 +38,7 @@ from hdmpjax.training.pickplace_eval import (
     evaluate_policy,
     kept_report,
     pretrained_states,
+    replay_learned,
     summary_keys,
 )
 from hdmpjax.training.runner import (
@@ -161,6 +162,11 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
         "train_episodes_per_s": trained["iterations"] * cfg.train.num_envs * cfg.seeds / train_s,
     }
     rundir.savez(out / "trajectories.npz", demo=demo, pretrained=pre_positions, **first)
+    if not cfg.physics and cfg.replay_check:  # the path learned without physics, on physics
+        rundir.write_json(out / "summary.json", summary)  # kept if the replay fails
+        summary["replay"] = replay_learned(cfg, first)
+        print(f"C MuJoCo replay: {summary['replay']['placed']} of {cfg.seeds} learned "
+              "references place the cylinder", flush=True)  # fmt: skip
     rundir.write_json(out / "summary.json", summary)
     return summary
 

@@ -43,6 +43,12 @@ class PickPlaceConfig(HRLConfig):
     is made for it."""
     eval_episodes: int = 32
     """Greedy evaluation episodes per seed after training (new PRNG keys)."""
+    replay_check: bool = True
+    """With ``physics=False``: play each seed's learned reference (its first evaluation episode)
+    through the UR3's IK and servos in C MuJoCo with the cylinder at that episode's start, and
+    report in ``summary.json`` (``replay``) whether it places the cylinder (~10 s per seed on a
+    CPU). Without physics the learner cannot see the shelf or what the arm can track: at a
+    study budget 5 of 8 learned paths hit the shelf (docs/BENCHMARKS.md)."""
     policy: str = "kept"
     """The policy a run reports as its result: ``kept``, per seed the actors with the best
     greedy return seen in training (``train.KeptPolicy``: the pre-trained policy is the floor, a

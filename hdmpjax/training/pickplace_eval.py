@@ -112,6 +112,23 @@ def evaluate_best(
     return {"iteration": step, **summary_keys(report)}
 
 
+def replay_learned(cfg: PickPlaceConfig, first: dict) -> dict:
+    """``physics=False`` runs: each seed's learned reference (``first["learned_reference"]``,
+    the DMP's output of its first evaluation episode) played through the UR3's IK and servos in
+    C MuJoCo from that episode's object start (``ur3_cplayback.place_reference``): placed,
+    distance to the target, tracked path and tracking error, per seed."""
+    from hdmpjax.envs.ur3_cplayback import place_reference  # C MuJoCo: host side only
+    from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+
+    env = UR3PickPlace(env_config(cfg))
+    references, starts = first["learned_reference"], first["learned_object_start"]
+    pairs = zip(np.asarray(references), np.asarray(starts), strict=True)
+    rows = [place_reference(env, reference, start) for reference, start in pairs]
+    per_seed = {key: [row[key] for row in rows] for key in rows[0]}
+    return {"placed": int(sum(per_seed["placed"])), "seeds": len(rows),
+            **{f"{key}_per_seed": values for key, values in per_seed.items()}}  # fmt: skip
+
+
 def summary_keys(report: dict) -> dict:
     """The headline entries of an ``evaluate_policy`` report (for the policies beside the
     result)."""
