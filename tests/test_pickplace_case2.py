@@ -28,6 +28,8 @@ def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
     )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["case"] == 2 and summary["nonfinite_episodes"] == 0
+    replay = summary["replay"]  # the learned reference on physics (C MuJoCo), from case 2's start
+    assert replay["seeds"] == 1 and np.isfinite(replay["object_to_target_m_per_seed"]).all()
     traj = np.load(out / "trajectories.npz")
     grasp = PickPlaceTask().grasp_step
     moved, first = np.asarray(ur3_demos.OBJECT_CASE2[:2]), np.asarray(ur3_demos.OBJECT_CASE1[:2])
