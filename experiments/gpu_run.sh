@@ -19,7 +19,7 @@ python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.d
 # with its compile, then 16 s per iteration; improve 5 x 128: 4.2 s/iteration, pre-training and
 # compile ~130 s; generalize (4 targets x 5 seeds x 64, one batch) 4.2 s/iteration. The chunk
 # is now compiled before the budget times it, and actors start at train.actor_delay (pickplace
-# 5, improve 10): a budget must pass it by several chunks. A device call is at most 600 s, the
+# 2, improve 10): a budget must pass it by several chunks. A device call is at most 600 s, the
 # wheel install ~15 s of it.
 PP_MARGIN=${PP_MARGIN:-160}
 REACH_MARGIN=${REACH_MARGIN:-100}
