@@ -28,7 +28,7 @@ from hdmpjax import registry
 from hdmpjax.overrides import to_dict
 
 
-def new_critics(run: Path, new: Path, source_overrides: list[str], cfg) -> None:
+def new_critics(run: Path, new: Path, experiment: str, source_overrides: list[str], cfg) -> None:
     """NEW's pre-trained state: RUN's actors, critics and buffers initialised for ``cfg``."""
     import jax
 
@@ -37,8 +37,7 @@ def new_critics(run: Path, new: Path, source_overrides: list[str], cfg) -> None:
 
     if not hasattr(cfg, "case"):
         sys.exit("error: --new-critics is for pick-and-place runs")
-    _, source = registry.load(json.loads((run / "run.json").read_text())["experiment"],
-                              source_overrides)  # fmt: skip
+    _, source = registry.load(experiment, source_overrides)
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
     old_init = make_pickplace(source, demonstration(source)).init
     states, losses, _ = checkpoint.restore(
@@ -84,8 +83,8 @@ def pinned(run: Path, record: dict) -> list[str]:
 
 def fork(run: Path, new: Path, extra: list[str], critics: bool = False) -> None:
     record = json.loads((run / "run.json").read_text())
-    record["overrides"] = source_overrides = pinned(run, record)
-    record["overrides"] = [*record["overrides"], *extra]
+    source_overrides = pinned(run, record)
+    record["overrides"] = [*source_overrides, *extra]
     _, cfg = registry.load(record["experiment"], record["overrides"])  # unknown keys named
     if new.exists():
         sys.exit(f"error: {new} exists")
@@ -100,7 +99,7 @@ def fork(run: Path, new: Path, extra: list[str], critics: bool = False) -> None:
     (new / "run.json").write_text(json.dumps(record))
     (new / "config.json").write_text(json.dumps(to_dict(cfg), indent=2))
     if critics:
-        new_critics(run, new, source_overrides, cfg)
+        new_critics(run, new, record["experiment"], source_overrides, cfg)
     print(f"{new}: {', '.join(p.name for p in pretrained)}; now hdmpjax train --resume {new}")
 
 

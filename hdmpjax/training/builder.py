@@ -233,23 +233,19 @@ def make_run(
     def init_one(key: Array, goal: Array, actors=None):
         _, metrics, trainer = trainer_for(goal)
         key_sub, key_meta, key_init = jax.random.split(key, 3)
-        if actors is not None:  # pre-trained elsewhere: the critics and buffers built anew
-            state, pre = trainer.init(key_init, *actors)
-            report = {"sub_loss": jnp.nan, "meta_loss": jnp.nan}
-            report |= {f"pretrained_{k}": v for k, v in metrics(pre).items()}
-            return state, report, pre.positions
-        sub_actor, sub_losses = fit_actor(
-            key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets, cfg.pretrain_iters
-        )
-        meta_actor, meta_losses = fit_actor(
-            key_meta,
-            agent.meta.actor,
-            targets.meta_inputs,
-            targets.meta_targets,
-            cfg.pretrain_iters,
-        )
+        if actors is None:  # pre-trained on the demo here
+            sub_actor, sub_losses = fit_actor(
+                key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets,
+                cfg.pretrain_iters,
+            )  # fmt: skip
+            meta_actor, meta_losses = fit_actor(
+                key_meta, agent.meta.actor, targets.meta_inputs, targets.meta_targets,
+                cfg.pretrain_iters,
+            )  # fmt: skip
+            report = {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}
+        else:  # pre-trained elsewhere: the critics and buffers built anew
+            (sub_actor, meta_actor), report = actors, {"sub_loss": jnp.nan, "meta_loss": jnp.nan}
         state, pre = trainer.init(key_init, sub_actor, meta_actor)
-        report = {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}
         report |= {f"pretrained_{k}": v for k, v in metrics(pre).items()}
         return state, report, pre.positions
 
