@@ -114,18 +114,18 @@ class PickPlaceConfig(HRLConfig):
     goal: a larger first-update dip; CPU study in docs/BENCHMARKS.md). The meta-critic is
     quadratic in the goal offset (``critic_head="quadratic"``, a normalized advantage function:
     a local model of each option's return fitted on its goal-exploring episodes): with the MLP
-    critic the goals moved ~1 mm of path per iteration; with this one the run at this budget
-    shortens the path to 1.22 m against 1.26 m (5 seeds, each above its pre-trained return,
-    all placing the cylinder in the C MuJoCo replay), an 8-seed study of 512 x 45 episodes to
-    1.17 m against 1.26 m, where 5 of 8 paths no longer place it (the arm or the cylinder hits
-    the shelf: without physics the learner cannot see it; CPU without physics;
-    docs/BENCHMARKS.md, "a quadratic meta-critic")."""
+    critic the goals moved ~1 mm of path per iteration; with this one the run at this budget (32
+    meta updates per iteration) shortens the path to 1.22 m against 1.26 m (5 seeds, each above
+    its pre-trained return, all placing the cylinder in the C MuJoCo replay), an 8-seed study of
+    512 x 45 episodes to 1.17 m against 1.26 m, where 5 of 8 paths no longer place it (the arm
+    or the cylinder hits the shelf: without physics the learner cannot see it; CPU without
+    physics; docs/BENCHMARKS.md, "a quadratic meta-critic")."""
     train: TrainConfig = TrainConfig(
         num_envs=128,
         iterations=30,
         iterations_per_chunk=5,
         sub_updates=64,
-        meta_updates=32,
+        meta_updates=128,
         actor_delay=2,
         sub_buffer=700_000,
         meta_buffer=1_600,
@@ -139,7 +139,12 @@ class PickPlaceConfig(HRLConfig):
     the kept policy the floor): the goals move a few millimetres per iteration and a longer
     run keeps shortening the path (90 iterations: 1.223 m, CPU), so each iteration counts; 2
     instead of 5 gave +7.8 against +6.3 on 8 seeds and 1.256 m against 1.287 m (CPU without
-    physics; docs/BENCHMARKS.md, "every iteration counts")."""
+    physics; docs/BENCHMARKS.md, "every iteration counts"). 128 meta updates per iteration (32
+    before): with the quadratic meta-critic each update moves the goals along its fitted model,
+    and at this budget the path is 1.22 m at iteration 9 and 1.17 m at 29 against 1.30 / 1.22 m
+    with 32, every seed above its pre-trained return (+11.1, min +10.8, against +9.2, min +5.9)
+    and placing in the C MuJoCo replay; 256 went to 1.15 m, where 3 of 5 paths hit the shelf
+    (CPU without physics; docs/BENCHMARKS.md, "more meta updates")."""
 
 
 def object_position(cfg: PickPlaceConfig) -> tuple[float, float, float]:
