@@ -125,7 +125,7 @@ class PickPlaceConfig(HRLConfig):
         iterations=30,
         iterations_per_chunk=5,
         sub_updates=64,
-        meta_updates=128,
+        meta_updates=64,
         actor_delay=2,
         sub_buffer=700_000,
         meta_buffer=1_600,
@@ -139,12 +139,14 @@ class PickPlaceConfig(HRLConfig):
     the kept policy the floor): the goals move a few millimetres per iteration and a longer
     run keeps shortening the path (90 iterations: 1.223 m, CPU), so each iteration counts; 2
     instead of 5 gave +7.8 against +6.3 on 8 seeds and 1.256 m against 1.287 m (CPU without
-    physics; docs/BENCHMARKS.md, "every iteration counts"). 128 meta updates per iteration (32
-    before): with the quadratic meta-critic each update moves the goals along its fitted model,
-    and at this budget the path is 1.22 m at iteration 9 and 1.17 m at 29 against 1.30 / 1.22 m
-    with 32, every seed above its pre-trained return (+11.1, min +10.8, against +9.2, min +5.9)
-    and placing in the C MuJoCo replay; 256 went to 1.15 m, where 3 of 5 paths hit the shelf
-    (CPU without physics; docs/BENCHMARKS.md, "more meta updates")."""
+    physics; docs/BENCHMARKS.md, "every iteration counts"). 64 meta updates per iteration (32
+    before): with the quadratic meta-critic each update moves the goals along its fitted model;
+    at this budget (10 seeds of case 1, 5 of case 2) every seed gains over its pre-trained
+    return (case 1 +11.2 / +10.7 per set of 5, min +8.0, against +9.2 / +8.6; case 2 +7.6
+    against +6.3), the path is 1.19-1.20 m (case 2 1.22 m) against 1.23-1.25 (1.27), and 14 of
+    15 learned references place the cylinder in the C MuJoCo replay. 128 shortened the paths
+    further (1.17-1.18 m, case 2 1.20 m) but 3 of 15 hit the shelf, 256 3 of 5 (CPU without
+    physics; docs/BENCHMARKS.md, "more meta updates per iteration")."""
 
 
 def object_position(cfg: PickPlaceConfig) -> tuple[float, float, float]:
