@@ -222,6 +222,31 @@ def test_pretraining_fits_targets_unclipped():
     assert float(jnp.max(pred[:, 0])) > 250.0
 
 
+def test_standardized_pretraining_fits_the_small_output_too():
+    """One output 100x the other's scale (a gripper's forcing beside a position's): the raw
+    squared error (the paper's loss) leaves the small one a relative error the standardized
+    loss (``pretrain_standardized``) cuts at least 3x, at the same Adam steps."""
+    x = jnp.linspace(0.0, 1.0, 400)[:, None]
+    y = jnp.concatenate([300.0 * jnp.tanh(20 * (x - 0.5)), 2.0 * jnp.sin(12 * x)], axis=1)
+    relative = {}
+    for standardized in (False, True):
+        variables, _ = fit_actor(
+            jax.random.PRNGKey(0), Actor(action_dim=2), x, y, 3000, 1e-3, 1e-3, 1e-5, standardized
+        )
+        err = Actor(action_dim=2).apply(variables, x) - y
+        relative[standardized] = float(jnp.sqrt(jnp.mean(err[:, 1] ** 2)) / jnp.std(y[:, 1]))
+    assert relative[True] < relative[False] / 3, relative
+
+
+def test_pretraining_step_size_is_checked_before_anything_runs():
+    from hdmpjax import registry
+    from hdmpjax.overrides import ConfigError
+
+    for bad in ("pretrain_lr_end=1.0", "pretrain_lr_end=0", "pretrain_lr=-1e-3"):
+        with pytest.raises(ConfigError, match="pretrain_lr"):
+            registry.load("pickplace", [bad])
+
+
 def test_return_to_go_discounts_the_later_options():
     from hdmpjax.rl.hierarchical import return_to_go
 

@@ -26,15 +26,31 @@ def fit_actor(
     num_iters: int,
     learning_rate: float = 1e-4,
     eps: float = 1e-3,
+    final_learning_rate: float | None = None,
+    standardized: bool = False,
 ) -> tuple[dict, Array]:
-    """Full-batch Adam regression of ``actor(inputs)`` onto ``targets``; returns vars and losses."""
+    """Full-batch Adam regression of ``actor(inputs)`` onto ``targets``; returns vars and losses.
+
+    The step size is ``learning_rate`` throughout (the paper's), or with ``final_learning_rate``
+    a cosine decay from ``learning_rate`` to it over the ``num_iters`` steps
+    (``optax.cosine_decay_schedule``), which lets a larger first step size settle. With
+    ``standardized`` each output dimension's error is divided by that dimension's target std
+    (the network's own output scale), so that a dimension with large targets (a gripper's
+    open/close forcing) does not take the fit from the others.
+    """
     variables = init_actor(key, actor, inputs, targets)
     constants = variables["constants"]
-    opt = optax.adam(learning_rate, eps=eps)
+    rate = learning_rate
+    if final_learning_rate is not None:
+        alpha = final_learning_rate / learning_rate
+        rate = optax.cosine_decay_schedule(learning_rate, max(num_iters, 1), alpha)
+    opt = optax.adam(rate, eps=eps)
+    scale = constants["out_std"] if standardized else jnp.ones(targets.shape[-1])
+    scale = jnp.reshape(scale, (1,) * (targets.ndim - 1) + (targets.shape[-1],))
 
     def loss_fn(params):
         pred = actor.apply({"params": params, "constants": constants}, inputs)
-        return jnp.mean(jnp.sum((pred - targets) ** 2, axis=-1))
+        return jnp.mean(jnp.sum(((pred - targets) / scale) ** 2, axis=-1))
 
     def body(carry, _):
         params, state = carry

@@ -18,6 +18,7 @@ import numpy as np
 from jax import Array
 
 from hdmpjax.dmp.transformation import DMPSystem
+from hdmpjax.overrides import ConfigError
 from hdmpjax.rl.ddpg import DDPG, DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchicalAgent
 from hdmpjax.rl.hierarchy_config import (
@@ -69,7 +70,15 @@ class HRLConfig:
     demo_seed: int = 0
     """Seed of the synthetic demonstration."""
     pretrain_iters: int = 20_000
-    """Adam steps of actor pre-training (lr 1e-4, eps 1e-3: paper sec. III-A)."""
+    """Adam steps of actor pre-training (eps 1e-3: paper sec. III-A)."""
+    pretrain_lr: float = 1e-4
+    """Adam's step size in pre-training (the paper's 1e-4), constant, or where
+    ``pretrain_lr_end`` is set the start of a cosine decay to it."""
+    pretrain_lr_end: float | None = None
+    """The step size pre-training decays to over ``pretrain_iters`` (cosine); None: constant."""
+    pretrain_standardized: bool = False
+    """Each actor output's regression error in units of its target's std (``fit_actor``): the
+    paper's loss sums raw squared errors, where the largest-scale output dominates."""
     goal_jitter: float = 0.03
     """Std [m] of the goal inputs' jitter in sub-actor pre-training (see ``option_targets``)."""
     goal_margin: float = 0.1
@@ -82,6 +91,14 @@ class HRLConfig:
     sub: DDPGConfig = DDPGConfig(prior_weight=1.0)
     meta: DDPGConfig = DDPGConfig(actor_lr=3e-4, batch_size=64)
     train: TrainConfig = TrainConfig(num_envs=64, meta_updates=32, actor_delay=30)
+
+    def __post_init__(self):
+        end = self.pretrain_lr_end
+        if not (isinstance(self.pretrain_lr, float) and self.pretrain_lr > 0):
+            raise ConfigError(f"pretrain_lr must be a step size > 0, got {self.pretrain_lr!r}")
+        if end is not None and not (isinstance(end, (int, float)) and 0 < end <= self.pretrain_lr):
+            bound = f"(0, pretrain_lr={self.pretrain_lr}]"
+            raise ConfigError(f"pretrain_lr_end must be None or in {bound}, got {end!r}")
 
 
 def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
@@ -234,13 +251,18 @@ def make_run(
         _, metrics, trainer = trainer_for(goal)
         key_sub, key_meta, key_init = jax.random.split(key, 3)
         if actors is None:  # pre-trained on the demo here
+            rates = {
+                "learning_rate": cfg.pretrain_lr,
+                "final_learning_rate": cfg.pretrain_lr_end,
+                "standardized": cfg.pretrain_standardized,
+            }
             sub_actor, sub_losses = fit_actor(
                 key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets,
-                cfg.pretrain_iters,
+                cfg.pretrain_iters, **rates,
             )  # fmt: skip
             meta_actor, meta_losses = fit_actor(
                 key_meta, agent.meta.actor, targets.meta_inputs, targets.meta_targets,
-                cfg.pretrain_iters,
+                cfg.pretrain_iters, **rates,
             )  # fmt: skip
             report = {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}
         else:  # pre-trained elsewhere: the critics and buffers built anew
