@@ -30,15 +30,24 @@ def _coerce(key: str, text: str, current: Any, annotation: Any) -> Any:
     except (ValueError, SyntaxError):
         value = text
     want = type(current)
+    if value is None and type(None) in typing.get_args(annotation):
+        return None  # an optional key (``float | None``) set back to None
     if want is bool and not isinstance(value, bool):
         raise ConfigError(f"{key} must be True or False, got {text!r}")
     if want is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     if (want is tuple or current is None) and isinstance(value, list):
         value = tuple(value)
+    if current is None and annotation is not None:  # an optional key set from None
+        allowed = [typing.get_origin(a) or a for a in typing.get_args(annotation)]
+        allowed = tuple(a for a in allowed if isinstance(a, type) and a is not type(None))
+        if float in allowed and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if allowed and not isinstance(value, allowed):
+            names = " or ".join(a.__name__ for a in allowed)
+            raise ConfigError(f"{key} must be {names} or None, got {text!r}")
     if current is not None and not isinstance(value, want):
         raise ConfigError(f"{key} must be {want.__name__} (like {current!r}), got {text!r}")
-    del annotation
     return value
 
 

@@ -39,3 +39,20 @@ def test_a_sub_buffer_too_small_for_one_iteration_is_named_before_writing_anythi
         cli.main(["train", "pickplace", *args, "--out", str(out)])
     assert str(err.value.code).startswith("error: train.sub_buffer=4000 cannot take one iteration")
     assert not out.exists()
+
+
+def test_an_optional_key_takes_none_or_its_type_and_names_anything_else():
+    """``pretrain_lr_end: float | None`` (default 1e-6 in pickplace) can be set back to None
+    (a constant step size); ``env.object_pos`` (default None) takes a tuple or a list."""
+    from hdmpjax import registry
+    from hdmpjax.overrides import ConfigError
+
+    assert registry.load("pickplace", ["pretrain_lr_end=None"])[1].pretrain_lr_end is None
+    cfg = registry.load("pickplace", ["pretrain_lr_end=None", "pretrain_lr_end=1e-5"])[1]
+    assert cfg.pretrain_lr_end == 1e-5
+    pos = registry.load("pickplace", ["env.object_pos=[0.3, -0.2, 0.03]"])[1].env.object_pos
+    assert pos == (0.3, -0.2, 0.03)
+    with pytest.raises(ConfigError, match="pretrain_lr_end must be float"):
+        registry.load("pickplace", ["pretrain_lr_end=fast"])
+    with pytest.raises(ConfigError, match="env.object_pos must be tuple or None"):
+        registry.load("pickplace", ["env.object_pos=3"])

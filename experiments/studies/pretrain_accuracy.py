@@ -10,6 +10,10 @@ forcing targets; meta-actor: the demo's option end points), the greedy eq. 7 ret
 terms, the TCP path, and the wall time of init (pre-training and compile). The black-box
 baselines start from the demo's exact RBF fit (``blackbox`` theta0, 0.26 mm off the demo);
 HRL's actors start from this regression, so its error is where HRL starts.
+
+``--outputs`` instead fits one seed's sub-actor alone on the same targets (``fit_actor``) and
+prints, per option, the RMS error of each output on the demo's own goals (the un-jittered copy)
+beside each output's target RMS: which outputs the loss spends its fit on.
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ import jax
 import numpy as np
 
 from hdmpjax import registry
+from hdmpjax.rl.regression import fit_actor
+from hdmpjax.training.builder import build
 from hdmpjax.training.pickplace import demonstration, make_pickplace
 from hdmpjax.training.pickplace_eval import evaluate_policy
 
@@ -52,13 +58,38 @@ def measure(experiment: str, overrides: list[str]) -> dict:
     }
 
 
+def output_errors(experiment: str, overrides: list[str]) -> dict:
+    """Seed 0's sub-actor fitted alone; per option the RMS error of each output on the demo's
+    goals (``option_targets`` lays the samples out option by option, copy 0 un-jittered)."""
+    _, cfg = registry.load(experiment, overrides)
+    agent, targets = build(cfg, demonstration(cfg), True, None)
+    variables, losses = fit_actor(
+        jax.random.PRNGKey(0), agent.sub.actor, targets.sub_inputs, targets.sub_targets,
+        cfg.pretrain_iters, cfg.pretrain_lr, 1e-3, cfg.pretrain_lr_end, cfg.pretrain_standardized,
+    )  # fmt: skip
+    error = np.asarray(agent.sub.actor.apply(variables, targets.sub_inputs) - targets.sub_targets)
+    ends = (0, *cfg.task.segment_ends)
+    rows, per_option = 0, []
+    for k in range(len(ends) - 1):
+        n = ends[k + 1] - ends[k]
+        per_option.append(np.sqrt(np.mean(error[rows : rows + n] ** 2, axis=0)).round(3).tolist())
+        rows += n * cfg.goal_copies
+    return {
+        "final_loss": float(losses[-1]),
+        "target_rms": np.sqrt(np.mean(np.asarray(targets.sub_targets) ** 2, 0)).round(1).tolist(),
+        "rmse_per_option": per_option,
+    }
+
+
 def main(argv: list[str]) -> None:
+    outputs = "--outputs" in argv
+    argv = [a for a in argv if a != "--outputs"]
     if len(argv) < 2:
         sys.exit(__doc__)
     experiment = argv[0]
     for spec in argv[1:]:
         label, _, sets = spec.partition(":")
-        row = measure(experiment, sets.split())
+        row = (output_errors if outputs else measure)(experiment, sets.split())
         print(json.dumps({"label": label.strip(), "overrides": sets.split(), **row}), flush=True)
 
 

@@ -55,9 +55,19 @@ class PickPlaceConfig(HRLConfig):
     conservative update), or ``final``, the last iterate. The summary reports beside it, on the
     same new episodes, the last iterate (``final_iterate``) or, with ``final``, the best
     checkpoint, and the pre-trained policy (``pretrained_eval``)."""
-    pretrain_iters: int = 100_000
-    """Adam steps of actor pre-training: the 1350-step, 7-D demo needs more than the via-point's
-    20k (at 20k the pre-trained DMP was up to 2 cm off; at 100k 1.9 cm max, the grasp 6 mm)."""
+    pretrain_iters: int = 30_000
+    """Adam steps of actor pre-training (with the two settings below)."""
+    pretrain_lr: float = 3e-3
+    pretrain_lr_end: float | None = 1e-6
+    pretrain_standardized: bool = True
+    """Pre-training's step size decays from 3e-3 to 1e-6 (cosine) and each output's error is in
+    units of its target's std. The gripper's forcing targets are 6-13x the others' (RMS 65
+    against 5-11): under the paper's raw squared error at its constant 1e-4 (30k steps) the
+    pose outputs kept errors up to 2.3, the pre-trained reference was up to 2.1 cm off the demo,
+    its greedy eq. 7 return -38.7 against -27.5 for the demo's exact fit (which the black-box
+    baselines start from) and its path 1.332 m against 1.303 m (100k steps on an H100: 1.335 m);
+    the decay alone: -33.6. With both: 1.7 mm, -28.8, 1.308 m, grasp and release within 0.4 mm
+    (5 seeds, CPU; docs/BENCHMARKS.md, "pre-training to the demo's exact fit")."""
     task: PickPlaceTask = PickPlaceTask()
     dmp: DMPConfig = DMPConfig(formulation="rotated")
     """``rotated``: f turned and stretched with the option's displacement, so that goals moved
@@ -93,7 +103,11 @@ class PickPlaceConfig(HRLConfig):
     0.2, the last iterate +4.4 against +2.7, the mean path 1.287 m against 1.311 m; at this
     config's own budget (5 seeds) +7.9 against +6.0 and 1.271 m against 1.295 m, above the
     pre-trained return on every seed."""
-    sub: DDPGConfig = DDPGConfig(prior_weight=2.0, normalize_q=True)
+    sub: DDPGConfig = DDPGConfig(prior_weight=10.0, normalize_q=True)
+    """The sub-actor's proximal term 10 (2 before the pre-training above): from the accurate
+    start the first sub-actor updates at 2 cost one seed of five 15 of return (the destination
+    and release terms) that it never won back (kept: the pre-trained actors); at 10 every seed
+    of 15 (3 sets of 5) gains 2.1-6.5 (CPU without physics; docs/BENCHMARKS.md)."""
     meta: DDPGConfig = DDPGConfig(
         actor_lr=3e-4,
         batch_size=64,
@@ -125,7 +139,7 @@ class PickPlaceConfig(HRLConfig):
         iterations=30,
         iterations_per_chunk=5,
         sub_updates=64,
-        meta_updates=64,
+        meta_updates=32,
         actor_delay=2,
         sub_buffer=700_000,
         meta_buffer=1_600,
@@ -139,14 +153,12 @@ class PickPlaceConfig(HRLConfig):
     the kept policy the floor): the goals move a few millimetres per iteration and a longer
     run keeps shortening the path (90 iterations: 1.223 m, CPU), so each iteration counts; 2
     instead of 5 gave +7.8 against +6.3 on 8 seeds and 1.256 m against 1.287 m (CPU without
-    physics; docs/BENCHMARKS.md, "every iteration counts"). 64 meta updates per iteration (32
-    before): with the quadratic meta-critic each update moves the goals along its fitted model;
-    at this budget (10 seeds of case 1, 5 of case 2) every seed gains over its pre-trained
-    return (case 1 +11.2 / +10.7 per set of 5, min +8.0, against +9.2 / +8.6; case 2 +7.6
-    against +6.3), the path is 1.19-1.20 m (case 2 1.22 m) against 1.23-1.25 (1.27), and 14 of
-    15 learned references place the cylinder in the C MuJoCo replay. 128 shortened the paths
-    further (1.17-1.18 m, case 2 1.20 m) but 3 of 15 hit the shelf, 256 3 of 5 (CPU without
-    physics; docs/BENCHMARKS.md, "more meta updates per iteration")."""
+    physics; docs/BENCHMARKS.md, "every iteration counts"). 32 meta updates per iteration: with
+    the old pre-training 64 gained more (+11.2 against +9.2) and placed 14 of 15; from the
+    accurate pre-training, 64 shortened the paths to 1.17 m and 3 of 5 hit the shelf in the C
+    MuJoCo replay, 32 placed all 15 (case 1: kept return -24.0 / -23.5 on two sets of 5 seeds,
+    paths 1.196 / 1.180 m; case 2: -24.4, 1.228 m; the old defaults -27.4 / -30.8 / -27.6; CPU
+    without physics; docs/BENCHMARKS.md, "pre-training to the demo's exact fit")."""
 
 
 def object_position(cfg: PickPlaceConfig) -> tuple[float, float, float]:
