@@ -78,7 +78,8 @@ class HRLConfig:
     """The step size pre-training decays to over ``pretrain_iters`` (cosine); None: constant."""
     pretrain_standardized: bool = False
     """Each actor output's regression error in units of its target's std (``fit_actor``): the
-    paper's loss sums raw squared errors, where the largest-scale output dominates."""
+    paper's loss sums raw squared errors, where the largest-scale output dominates. The run's
+    reported pre-training losses are then in these units."""
     goal_jitter: float = 0.03
     """Std [m] of the goal inputs' jitter in sub-actor pre-training (see ``option_targets``)."""
     goal_margin: float = 0.1
