@@ -30,24 +30,25 @@ def _coerce(key: str, text: str, current: Any, annotation: Any) -> Any:
     except (ValueError, SyntaxError):
         value = text
     want = type(current)
-    if value is None and type(None) in typing.get_args(annotation):
+    options = [typing.get_origin(a) or a for a in typing.get_args(annotation)]
+    if value is None and type(None) in options:
         return None  # an optional key (``float | None``) set back to None
     if want is bool and not isinstance(value, bool):
         raise ConfigError(f"{key} must be True or False, got {text!r}")
-    if want is float and isinstance(value, int) and not isinstance(value, bool):
+    # the types the value may take: the current value's, or a key now None its annotation's
+    types = (
+        (want,)
+        if current is not None
+        else tuple(a for a in options if isinstance(a, type) and a is not type(None))
+    )
+    if float in types and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     if (want is tuple or current is None) and isinstance(value, list):
         value = tuple(value)
-    if current is None and annotation is not None:  # an optional key set from None
-        allowed = [typing.get_origin(a) or a for a in typing.get_args(annotation)]
-        allowed = tuple(a for a in allowed if isinstance(a, type) and a is not type(None))
-        if float in allowed and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if allowed and not isinstance(value, allowed):
-            names = " or ".join(a.__name__ for a in allowed)
-            raise ConfigError(f"{key} must be {names} or None, got {text!r}")
-    if current is not None and not isinstance(value, want):
-        raise ConfigError(f"{key} must be {want.__name__} (like {current!r}), got {text!r}")
+    if types and not isinstance(value, types):
+        names = " or ".join(t.__name__ for t in types)
+        like = f"(like {current!r})" if current is not None else "or None"
+        raise ConfigError(f"{key} must be {names} {like}, got {text!r}")
     return value
 
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from hdmpjax import registry
 from hdmpjax.rl.regression import fit_actor
-from hdmpjax.training.builder import build
+from hdmpjax.training.builder import build, pretrain_settings
 from hdmpjax.training.pickplace import demonstration, make_pickplace
 from hdmpjax.training.pickplace_eval import evaluate_policy
 
@@ -65,7 +65,7 @@ def output_errors(experiment: str, overrides: list[str]) -> dict:
     agent, targets = build(cfg, demonstration(cfg), True, None)
     variables, losses = fit_actor(
         jax.random.PRNGKey(0), agent.sub.actor, targets.sub_inputs, targets.sub_targets,
-        cfg.pretrain_iters, cfg.pretrain_lr, 1e-3, cfg.pretrain_lr_end, cfg.pretrain_standardized,
+        cfg.pretrain_iters, **pretrain_settings(cfg),
     )  # fmt: skip
     error = np.asarray(agent.sub.actor.apply(variables, targets.sub_inputs) - targets.sub_targets)
     ends = (0, *cfg.task.segment_ends)

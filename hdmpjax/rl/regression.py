@@ -45,8 +45,9 @@ def fit_actor(
         alpha = final_learning_rate / learning_rate
         rate = optax.cosine_decay_schedule(learning_rate, max(num_iters, 1), alpha)
     opt = optax.adam(rate, eps=eps)
-    scale = constants["out_std"] if standardized else jnp.ones(targets.shape[-1])
-    scale = jnp.reshape(scale, (1,) * (targets.ndim - 1) + (targets.shape[-1],))
+    scale = 1.0
+    if standardized:
+        scale = jnp.reshape(constants["out_std"], (1,) * (targets.ndim - 1) + (-1,))
 
     def loss_fn(params):
         pred = actor.apply({"params": params, "constants": constants}, inputs)

@@ -102,6 +102,15 @@ class HRLConfig:
             raise ConfigError(f"pretrain_lr_end must be None or in {bound}, got {end!r}")
 
 
+def pretrain_settings(cfg: HRLConfig) -> dict:
+    """``fit_actor``'s keyword arguments for pre-training under ``cfg`` (after ``num_iters``)."""
+    return {
+        "learning_rate": cfg.pretrain_lr,
+        "final_learning_rate": cfg.pretrain_lr_end,
+        "standardized": cfg.pretrain_standardized,
+    }
+
+
 def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
     """The agent and its pre-training targets for a (T + 1, D) demonstration.
 
@@ -252,11 +261,7 @@ def make_run(
         _, metrics, trainer = trainer_for(goal)
         key_sub, key_meta, key_init = jax.random.split(key, 3)
         if actors is None:  # pre-trained on the demo here
-            rates = {
-                "learning_rate": cfg.pretrain_lr,
-                "final_learning_rate": cfg.pretrain_lr_end,
-                "standardized": cfg.pretrain_standardized,
-            }
+            rates = pretrain_settings(cfg)
             sub_actor, sub_losses = fit_actor(
                 key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets,
                 cfg.pretrain_iters, **rates,
