@@ -24,11 +24,21 @@ def valid_keys(cfg: Any, prefix: str = "") -> list[str]:
     return keys
 
 
-def _coerce(key: str, text: str, current: Any, annotation: Any) -> Any:
+def _parse(text: str) -> Any:
     try:
-        value = ast.literal_eval(text)
+        return ast.literal_eval(text)
     except (ValueError, SyntaxError):
-        value = text
+        return text
+
+
+def _tuples(value: Any) -> Any:
+    """Lists (as JSON and literals give them) as tuples, at every depth."""
+    return tuple(_tuples(v) for v in value) if isinstance(value, (list, tuple)) else value
+
+
+def _coerce(key: str, value: Any, text: str, current: Any, annotation: Any) -> Any:
+    """``value`` (parsed from ``text``) as the type of the key's ``current`` value, or of its
+    annotation when it is None now; ConfigError naming the key otherwise."""
     want = type(current)
     options = [typing.get_origin(a) or a for a in typing.get_args(annotation)]
     if value is None and type(None) in options:
@@ -44,7 +54,7 @@ def _coerce(key: str, text: str, current: Any, annotation: Any) -> Any:
     if float in types and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     if (want is tuple or current is None) and isinstance(value, list):
-        value = tuple(value)
+        value = _tuples(value)
     if types and not isinstance(value, types):
         names = " or ".join(t.__name__ for t in types)
         like = f"(like {current!r})" if current is not None else "or None"
@@ -58,11 +68,12 @@ def apply_overrides(cfg: Any, overrides: list[str]) -> Any:
         if "=" not in item:
             raise ConfigError(f"override {item!r} is not of the form key=value")
         key, text = item.split("=", 1)
-        cfg = _replace(cfg, key.strip().split("."), text.strip(), key.strip(), cfg)
+        key, text = key.strip(), text.strip()
+        cfg = _replace(cfg, key.split("."), (_parse(text), text), key, cfg)
     return cfg
 
 
-def _replace(node: Any, path: list[str], text: str, key: str, root: Any) -> Any:
+def _replace(node: Any, path: list[str], given: tuple[Any, str], key: str, root: Any) -> Any:
     names = {f.name: f for f in dataclasses.fields(node)}
     if path[0] not in names:
         keys = "\n  ".join(valid_keys(root))
@@ -72,15 +83,80 @@ def _replace(node: Any, path: list[str], text: str, key: str, root: Any) -> Any:
         if dataclasses.is_dataclass(current):
             raise ConfigError(f"{key} is a group; set one of its keys, e.g. {key}.<name>=...")
         hints = typing.get_type_hints(type(node))
-        value = _coerce(key, text, current, hints.get(path[0]))
+        value = _coerce(key, *given, current, hints.get(path[0]))
     else:
         if not dataclasses.is_dataclass(current):
             keys = "\n  ".join(valid_keys(root))
             raise ConfigError(f"unknown config key {key!r}; valid keys:\n  {keys}")
-        value = _replace(current, path[1:], text, key, root)
+        value = _replace(current, path[1:], given, key, root)
     return dataclasses.replace(node, **{path[0]: value})
 
 
 def to_dict(cfg: Any) -> dict:
     """JSON-ready nested dict of a config."""
     return dataclasses.asdict(cfg)
+
+
+def added_key(default: Any, since: str) -> Any:
+    """A config field added after run directories existed (``since``: the date): its
+    ``default`` must keep the computation before it, and a saved config that lacks the key
+    (``restore``) takes that default."""
+    return dataclasses.field(default=default, metadata={"added": since})
+
+
+def declared_default(cls: type, name: str, key: str) -> Any:
+    """The default of field ``name`` as the first class in ``cls``'s bases that declares it
+    gives it (``HRLConfig.pretrain_lr``'s, not ``PickPlaceConfig``'s override of it), if it
+    was declared with ``added_key``; ConfigError naming ``key`` otherwise."""
+    for base in reversed(cls.__mro__):
+        field = getattr(base, "__dataclass_fields__", {}).get(name)
+        if field is not None:
+            if "added" in field.metadata:
+                return field.default
+            break
+    raise ConfigError(f"it has no {key} (damaged, or not written by hdmpjax)")
+
+
+def restore(template: Any, saved: dict) -> tuple[Any, list[str]]:
+    """A config as ``saved`` (an earlier config's ``to_dict``, read back from JSON) records it,
+    built on ``template`` (a config of the same experiment, for the structure and the types;
+    none of its values is kept) with every value type-checked as an override is.
+
+    A key ``saved`` lacks, if declared with ``added_key``, was added to hdmpjax after it was
+    written; it takes the default of the class that first declares it (``declared_default``):
+    the value that keeps the computation before the key (the paper's ``pretrain_lr=1e-4``, not
+    the 3e-3 that ``pickplace`` has set since). Returns the config and those added keys. Any
+    other missing key, or a saved key this version has no field for, is a ConfigError naming
+    it."""
+    values: dict[str, Any] = {}
+    added: list[str] = []
+
+    def walk(node: Any, stored: dict, prefix: str) -> None:
+        names = {f.name for f in dataclasses.fields(node)}
+        for extra in sorted(set(stored) - names):
+            raise ConfigError(f"{prefix}{extra} is saved, but this hdmpjax has no such key")
+        for field in dataclasses.fields(node):
+            key, value = prefix + field.name, getattr(node, field.name)
+            if field.name not in stored:
+                leaves = dict(_leaves(declared_default(type(node), field.name, key), key))
+                values.update(leaves)
+                added.extend(leaves)
+            elif dataclasses.is_dataclass(value):
+                walk(value, stored[field.name], key + ".")
+            else:
+                values[key] = _tuples(stored[field.name])
+
+    walk(template, saved, "")
+    cfg = template
+    for key, value in values.items():
+        cfg = _replace(cfg, key.split("."), (value, repr(value)), key, cfg)
+    return cfg, added
+
+
+def _leaves(value: Any, key: str):
+    """``(dotted key, value)`` of every leaf under ``key`` (``value`` itself if not a group)."""
+    if not dataclasses.is_dataclass(value):
+        yield key, value
+        return
+    for field in dataclasses.fields(value):
+        yield from _leaves(getattr(value, field.name), f"{key}.{field.name}")

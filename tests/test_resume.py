@@ -169,11 +169,31 @@ def test_resume_with_more_iterations_extends_a_finished_run(tmp_path, full):
     assert "a resume may extend a run, not shorten it" in err.value.stderr
 
 
-def test_resume_refuses_a_run_with_another_config(tmp_path):
+def test_resume_keeps_the_runs_own_config_after_a_default_changed_or_a_key_was_added(
+    tmp_path, full
+):
+    """A run whose config.json holds a value today's default no longer has, and lacks a key
+    added since, resumes with its own value and the added key's earlier value, recorded."""
+    run = tmp_path / "run"
+    shutil.copytree(full, run)
+    config = json.loads((run / "config.json").read_text())
+    config["goal_margin"] = 0.12  # today's default is 0.1
+    del config["pretrain_lr_end"]  # a key added since
+    (run / "config.json").write_text(json.dumps(config))
+    done = train("--resume", str(run), "--set", "train.iterations=5")
+    assert "keys added to hdmpjax since the run was made" in done.stdout
+    assert "pretrain_lr_end=None" in done.stdout
+    after = json.loads((run / "config.json").read_text())
+    assert after["goal_margin"] == 0.12 and after["pretrain_lr_end"] is None
+    assert after["train"]["iterations"] == 5
+
+
+def test_resume_refuses_a_damaged_config(tmp_path):
     run = tmp_path / "run"
     run.mkdir()
     (run / "run.json").write_text(json.dumps({"experiment": "viapoint", "overrides": []}))
     (run / "config.json").write_text(json.dumps({"seeds": 99}))
     with pytest.raises(subprocess.CalledProcessError) as err:
         train("--resume", str(run))
-    assert "differs from this config" in err.value.stderr
+    assert "cannot be read by this hdmpjax: it has no seed" in err.value.stderr
+    assert json.loads((run / "config.json").read_text()) == {"seeds": 99}  # nothing written

@@ -18,18 +18,18 @@ networks (``meta.critic_head``, ``meta.ensemble``); the probe episodes are then 
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import shutil
 import sys
 from pathlib import Path
 
-from hdmpjax import registry
-from hdmpjax.overrides import to_dict
+from hdmpjax.commands import runs
+from hdmpjax.overrides import ConfigError, apply_overrides, to_dict
 
 
-def new_critics(run: Path, new: Path, experiment: str, source_overrides: list[str], cfg) -> None:
-    """NEW's pre-trained state: RUN's actors, critics and buffers initialised for ``cfg``."""
+def new_critics(run: Path, new: Path, source, cfg) -> None:
+    """NEW's pre-trained state: RUN's actors (pre-trained under ``source``, RUN's config),
+    critics and buffers initialised for ``cfg``."""
     import jax
 
     from hdmpjax.training import checkpoint
@@ -37,7 +37,6 @@ def new_critics(run: Path, new: Path, experiment: str, source_overrides: list[st
 
     if not hasattr(cfg, "case"):
         sys.exit("error: --new-critics is for pick-and-place runs")
-    _, source = registry.load(experiment, source_overrides)
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
     old_init = make_pickplace(source, demonstration(source)).init
     states, losses, _ = checkpoint.restore(
@@ -52,40 +51,16 @@ def new_critics(run: Path, new: Path, experiment: str, source_overrides: list[st
     checkpoint.save(target, 0, (fresh, report, positions), keep=1)
 
 
-def pinned(run: Path, record: dict) -> list[str]:
-    """RUN's overrides plus ``key=value`` for every key whose default changed since RUN was
-    made, so that RUN's config is rebuilt as it ran: the value in RUN's ``config.json``, or for
-    a key added since, its class default (a new option's default keeps the computation before
-    it; a config may since have set another, as ``pickplace`` did ``meta.critic_head``)."""
-    _, now = registry.load(record["experiment"], record["overrides"])
-    saved = json.loads((run / "config.json").read_text())
-    extra = []
-
-    def walk(node, stored: dict, prefix: str) -> None:
-        for field in dataclasses.fields(node):
-            key, value = f"{prefix}{field.name}", getattr(node, field.name)
-            if dataclasses.is_dataclass(value):
-                walk(value, stored.get(field.name, {}), f"{key}.")
-                continue
-            if field.name in stored:
-                old = stored[field.name]
-                old = tuple(old) if isinstance(old, list) else old
-            elif field.default is not dataclasses.MISSING:
-                old = field.default
-            else:
-                continue
-            if json.loads(json.dumps(old)) != json.loads(json.dumps(value)):
-                extra.append(f"{key}={old!r}")
-
-    walk(now, saved, "")
-    return [*record["overrides"], *extra]
-
-
 def fork(run: Path, new: Path, extra: list[str], critics: bool = False) -> None:
+    """NEW: RUN's config as its config.json records it (``runs.load_run``: today's defaults do
+    not leak in) with ``extra`` applied, and RUN's pre-trained state."""
+    try:
+        _, source, _, _ = runs.load_run(run)
+        cfg = apply_overrides(source, extra)  # unknown keys named
+    except (runs.RunError, ConfigError) as err:
+        sys.exit(f"error: {err}")
     record = json.loads((run / "run.json").read_text())
-    source_overrides = pinned(run, record)
-    record["overrides"] = [*source_overrides, *extra]
-    _, cfg = registry.load(record["experiment"], record["overrides"])  # unknown keys named
+    record["overrides"] = [*record["overrides"], *extra]
     if new.exists():
         sys.exit(f"error: {new} exists")
     pretrained = sorted((run / "checkpoints").glob("*_pretrained"))
@@ -99,7 +74,7 @@ def fork(run: Path, new: Path, extra: list[str], critics: bool = False) -> None:
     (new / "run.json").write_text(json.dumps(record))
     (new / "config.json").write_text(json.dumps(to_dict(cfg), indent=2))
     if critics:
-        new_critics(run, new, record["experiment"], source_overrides, cfg)
+        new_critics(run, new, source, cfg)
     print(f"{new}: {', '.join(p.name for p in pretrained)}; now hdmpjax train --resume {new}")
 
 

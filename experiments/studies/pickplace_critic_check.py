@@ -194,7 +194,7 @@ def main(argv: list[str] | None = None) -> None:
     from hdmpjax.commands.runs import RunError, load_run
 
     try:
-        experiment, cfg, _ = load_run(args.run)
+        experiment, cfg, _, _ = load_run(args.run)
     except RunError as err:
         sys.exit(f"error: {err}")
     if not experiment.evaluate:

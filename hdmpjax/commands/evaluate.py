@@ -36,12 +36,14 @@ def main(argv: list[str] | None = None) -> None:
         "(default: the run's own policy setting)",
     )
     args = parser.parse_args(argv)
-    from hdmpjax.commands.runs import RunError, load_run
+    from hdmpjax.commands.runs import RunError, describe_added, load_run
 
     try:
-        experiment, cfg, demo = load_run(args.run)
+        experiment, cfg, demo, added = load_run(args.run)
     except RunError as err:
         sys.exit(f"error: {err}")
+    if added:
+        print(f"{args.run}: {describe_added(cfg, added)}", flush=True)
     if not experiment.evaluate:
         sys.exit(
             f"error: eval restores pick-and-place runs; a {experiment.name} run's final greedy "

@@ -2,13 +2,15 @@
 
 ``run.json`` holds the experiment's name, the ``--set`` overrides and, for ``--demo`` runs, the
 demonstration: a byte copy in the run directory (``demo.csv`` / ``demo.npz``), its SHA-256 and
-the path it came from. ``eval``, ``plot``, ``render``, ``export`` and ``--resume`` rebuild the
-config (and the task sized to the demo) from that record through ``load_run``, so all of them
-use the run's own demo even after the original file is gone or edited.
+the path it came from; ``config.json`` the whole config it ran with. ``eval`` and ``--resume``
+rebuild the config from ``config.json`` (not from today's defaults plus the overrides) and the
+task sized to the demo through ``load_run``, so both use the run's own config and demo even after
+a default has changed or the original file is gone or edited.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from pathlib import Path
@@ -79,18 +81,35 @@ def extend_run(run: Path, cfg, extended, extra: list[str]) -> list[str]:
 
 
 def load_run(run: Path):
-    """``(experiment, cfg, demo)`` of the run directory ``run``: the registry entry, the config
-    (overrides applied, task sized to the run's demo) and the demo in the runner's form (None:
-    the experiment's generated demo)."""
+    """``(experiment, cfg, demo, added)`` of the run directory ``run``: the registry entry, the
+    config as the run's ``config.json`` records it (``overrides.restore``: today's defaults do
+    not leak into a run made before they changed; ``added``: the keys added to hdmpjax since,
+    at the value before each existed), the task sized to the run's demo, and the demo in the
+    runner's form (None: the experiment's generated demo)."""
+    from hdmpjax.overrides import ConfigError, restore
+
     saved = read_record(run)
-    experiment, cfg = registry.load(saved["experiment"], saved["overrides"])
+    experiment = registry.get(saved["experiment"])
+    stored = Path(run) / "config.json"
+    if not stored.exists():
+        raise RunError(f"{run} has no config.json: it cannot be rebuilt as it ran")
+    try:
+        cfg, added = restore(experiment.make_config(), json.loads(stored.read_text()))
+    except ConfigError as err:
+        raise RunError(f"{stored} cannot be read by this hdmpjax: {err}") from None
     entry = saved.get("demo")
     if not entry:
-        return experiment, cfg, None
+        return experiment, cfg, None, added
     copy = Path(run) / entry["file"]
     if not copy.exists():
         raise RunError(f"{run} was trained on a demo, but its copy {copy.name} is missing")
     if sha256(copy) != entry["sha256"]:
         raise RunError(f"{copy} is not the demo the run was trained on (its SHA-256 differs)")
     cfg, demo = user_demo(experiment, cfg, copy, entry.get("gripper_column"))
-    return experiment, cfg, demo
+    return experiment, cfg, demo, added
+
+
+def describe_added(cfg, added: list[str]) -> str:
+    """One line naming the keys ``load_run`` filled in and their values."""
+    values = ", ".join(f"{key}={functools.reduce(getattr, key.split('.'), cfg)!r}" for key in added)
+    return f"keys added to hdmpjax since the run was made, at their value before: {values}"

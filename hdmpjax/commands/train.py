@@ -53,9 +53,11 @@ def main(argv: list[str] | None = None) -> None:
         if args.resume is not None:
             if args.exp or args.demo:
                 sys.exit("error: --resume RUN takes the run's own experiment and demo")
-            experiment, cfg, demo = runs.load_run(args.resume)
+            experiment, cfg, demo, added = runs.load_run(args.resume)
             extended = _extension(args.resume, cfg, args.overrides) if args.overrides else None
             out, record, resume = args.resume, None, True
+            if added:
+                print(f"resuming {out}: {runs.describe_added(cfg, added)}", flush=True)
         else:
             if args.exp is None:
                 parser().error("name an experiment (hdmpjax train --list), or --resume RUN")
@@ -71,9 +73,9 @@ def main(argv: list[str] | None = None) -> None:
                 cfg, demo = runs.user_demo(experiment, cfg, args.demo, args.gripper_column)
                 record["demo"] = runs.demo_record(args.demo, args.gripper_column)
             out = args.out or Path("runs") / f"{experiment.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-            resume = False
+            resume, added = False, []
         experiment.check_config(cfg)
-        runner.prepare_run_dir(cfg, out, resume, record)  # the gate: nothing written before it
+        runner.prepare_run_dir(cfg, out, resume, record, added)  # the gate: nothing written before
         if record and "demo" in record:
             runs.copy_demo(args.demo, out, record["demo"])
         if resume and extended is not None:  # under the lock: config.json and run.json updated

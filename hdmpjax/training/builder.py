@@ -18,7 +18,7 @@ import numpy as np
 from jax import Array
 
 from hdmpjax.dmp.transformation import DMPSystem
-from hdmpjax.overrides import ConfigError
+from hdmpjax.overrides import ConfigError, added_key
 from hdmpjax.rl.ddpg import DDPG, DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchicalAgent
 from hdmpjax.rl.hierarchy_config import (
@@ -71,12 +71,12 @@ class HRLConfig:
     """Seed of the synthetic demonstration."""
     pretrain_iters: int = 20_000
     """Adam steps of actor pre-training (eps 1e-3: paper sec. III-A)."""
-    pretrain_lr: float = 1e-4
+    pretrain_lr: float = added_key(1e-4, since="2026-12-18")
     """Adam's step size in pre-training (the paper's 1e-4), constant, or where
     ``pretrain_lr_end`` is set the start of a cosine decay to it."""
-    pretrain_lr_end: float | None = None
+    pretrain_lr_end: float | None = added_key(None, since="2026-12-18")
     """The step size pre-training decays to over ``pretrain_iters`` (cosine); None: constant."""
-    pretrain_standardized: bool = False
+    pretrain_standardized: bool = added_key(False, since="2026-12-18")
     """Each actor output's regression error in units of its target's std (``fit_actor``): the
     paper's loss sums raw squared errors, where the largest-scale output dominates. The run's
     reported pre-training losses are then in these units."""

@@ -22,7 +22,7 @@ import shutil
 import socket
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -201,12 +201,25 @@ def config_differences(saved: dict, new: dict, prefix: str = "") -> list[str]:
     return out
 
 
-def _check(out: Path, config: dict, resume: bool) -> None:
+def _with_added(saved: dict, config: dict, added: Sequence[str]) -> dict:
+    """``saved`` with each dotted key in ``added`` (keys it lacks) at its value in ``config``."""
+    saved = json.loads(json.dumps(saved))
+    for key in added:
+        *groups, name = key.split(".")
+        node, value = saved, config
+        for group in groups:
+            node, value = node.setdefault(group, {}), value[group]
+        if name not in node:
+            node[name] = value[name]
+    return saved
+
+
+def _check(out: Path, config: dict, resume: bool, added: Sequence[str] = ()) -> None:
     if resume:
         saved = out / "config.json"
         if not saved.exists():
             raise RunDirError(f"cannot resume {out}: it has no config.json")
-        diff = config_differences(json.loads(saved.read_text()), config)
+        diff = config_differences(_with_added(json.loads(saved.read_text()), config, added), config)
         if diff:
             raise RunDirError(
                 f"cannot resume {out}: its config.json differs from this config ({'; '.join(diff)})"
@@ -219,11 +232,18 @@ def _check(out: Path, config: dict, resume: bool) -> None:
         )
 
 
-def accept(out: str | Path, config: dict, resume: bool, record: dict | None = None) -> None:
+def accept(
+    out: str | Path,
+    config: dict,
+    resume: bool,
+    record: dict | None = None,
+    added: Sequence[str] = (),
+) -> None:
     """The gate of a run directory: not another run's (or, on resume, this config's run),
     checked before anything in ``out`` is written; then the lock (held until the process ends,
     refused while another process holds it), the check again under it, a writability probe, and
-    ``config.json`` (and ``run.json``: ``record``) written.
+    ``config.json`` (and ``run.json``: ``record``) written. On resume ``added`` names the keys
+    the saved config lacks (added to hdmpjax since it was written); config.json gains them.
     Called again in the same process for the same ``out`` it only checks the config."""
     out = Path(out)
     config = json.loads(json.dumps(config))  # tuples -> lists, as config.json reads back
@@ -236,14 +256,16 @@ def accept(out: str | Path, config: dict, resume: bool, record: dict | None = No
             return
     if out.exists() and not out.is_dir():
         raise RunDirError(f"cannot use --out {out}: it is not a directory")
-    _check(out, config, resume)  # read-only: a refused run writes nothing
+    _check(out, config, resume, added)  # read-only: a refused run writes nothing
     try:
         out.mkdir(parents=True, exist_ok=True)
         RunLock(out).acquire()  # opening an existing lock file writes nothing
     except OSError as err:
         raise RunDirError(f"cannot write to {err.filename or out}: {_cause(err)}") from None
-    _check(out, config, resume)  # again: another process may have started a run meanwhile
+    _check(out, config, resume, added)  # again: another process may have started one meanwhile
     check_writable(out)  # a probe file, written and removed by the owner only
+    if resume and added:
+        write_json(out / "config.json", config)
     if not resume:
         if record is not None:
             write_json(out / "run.json", record, indent=None)

@@ -7,6 +7,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import jax
@@ -42,11 +43,14 @@ class ResumeError(rundir.RunDirError):
     """A run directory cannot be resumed (missing, or written with another config)."""
 
 
-def prepare_run_dir(cfg, out: Path, resume: bool, record: dict | None = None) -> None:
+def prepare_run_dir(
+    cfg, out: Path, resume: bool, record: dict | None = None, added: Sequence[str] = ()
+) -> None:
     """``rundir.accept``: refuses a directory in use or holding another run (on resume: one
-    written with another config) before writing anything in it, takes its lock, and writes
-    ``config.json`` (and ``run.json`` from ``record``)."""
-    rundir.accept(out, to_dict(cfg), resume, record)
+    written with another config than ``cfg``, but for the ``added`` keys its config.json lacks)
+    before writing anything in it, takes its lock, and writes ``config.json`` (and ``run.json``
+    from ``record``)."""
+    rundir.accept(out, to_dict(cfg), resume, record, added)
 
 
 def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bool, shown):
