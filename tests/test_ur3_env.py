@@ -94,15 +94,18 @@ def _jit_rollout(env):
 
 
 def _optimised(fn):
-    """``fn`` compiled at XLA's default -O2 on its first call, whatever ``XLA_FLAGS`` says: the
-    suite compiles at -O0 (tests/conftest.py), under which this MJX rollout ran 15 minutes."""
+    """``fn`` compiled at XLA's default -O2 on its first call with each argument shape, whatever
+    ``XLA_FLAGS`` says: the suite compiles at -O0 (tests/conftest.py), under which this MJX
+    rollout ran 15 minutes."""
     compiled = {}
 
     def call(*args):
-        if "fn" not in compiled:
+        shapes = tuple((a.shape, str(a.dtype)) for a in jax.tree.leaves(args))
+        if shapes not in compiled:
             lowered = fn.lower(*args)
-            compiled["fn"] = lowered.compile(compiler_options={"xla_backend_optimization_level": 2})
-        return compiled["fn"](*args)
+            options = {"xla_backend_optimization_level": 2}
+            compiled[shapes] = lowered.compile(compiler_options=options)
+        return compiled[shapes](*args)
 
     return call
 
