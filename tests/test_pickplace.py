@@ -108,6 +108,25 @@ def test_tiny_pickplace_run_in_mjx(tmp_path):
     assert report["tracking_error_mean_m"] < 0.02
 
 
+@pytest.mark.slow
+def test_eval_physics_tracks_a_physics_free_runs_policy_with_the_ur3_in_mjx(tmp_path):
+    """``hdmpjax eval RUN --physics``: a run trained without physics (the DMP's output is the
+    pose, success unmeasured) has its policy tracked by the UR3 in MJX, with success measured
+    and the pre-trained policy beside it on the same episode. Slow (MJX compile on 2 cores)."""
+    out = tmp_path / "pp"
+    sets = sum((["--set", s] for s in [*CPU, "physics=False", "replay_check=False"]), [])
+    cli.main(["train", "pickplace", "--out", str(out), *sets])
+    summary = json.loads((out / "summary.json").read_text())
+    assert np.isnan(summary["success_rate"]) and summary["tracking_error_max_m"] == 0.0
+    cli.main(["eval", str(out), "--episodes", "1", "--physics", "--with-pretrained"])
+    report = json.loads((out / "eval_physics.json").read_text())
+    assert report["physics"] and report["nonfinite_episodes"] == 0
+    for measured in (report, report["pretrained"]):
+        assert measured["success_rate"] in (0.0, 1.0)  # measured on MJX physics, not NaN
+        assert 0.0 < measured["tracking_error_mean_m"] < 0.02  # the arm lags, and follows
+    assert not (out / "eval.json").exists()  # the run's own evaluation files are left alone
+
+
 def test_eval_of_a_folder_that_is_no_run_names_the_problem(tmp_path):
     with pytest.raises(SystemExit, match="is not a run directory: it has no run.json"):
         cli.main(["eval", str(tmp_path)])

@@ -50,6 +50,7 @@ def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
     assert report["policy"] == "kept" and report["return"] == pytest.approx(summary["return"])
     chosen = "final_iterate" if summary["kept_iteration_per_seed"][0] else "pretrained_eval"
     assert summary["return"] == pytest.approx(summary[chosen]["return"])
-    cli.main(["eval", str(out), "--episodes", "1", "--policy", "final"])
+    cli.main(["eval", str(out), "--episodes", "1", "--policy", "final", "--with-pretrained"])
     final = json.loads((out / "eval.json").read_text())
     assert final["return"] == pytest.approx(summary["final_iterate"]["return"])
+    assert final["pretrained"]["return"] == pytest.approx(summary["pretrained_eval"]["return"])

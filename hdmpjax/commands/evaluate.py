@@ -1,6 +1,11 @@
-"""``hdmpjax eval RUN [--episodes N] [--seed S] [--checkpoint best] [--policy final]``: a
-trained pick-and-place run's greedy policy on new episodes (new object start noise), written to
-``RUN/eval.json``.
+"""``hdmpjax eval RUN [--episodes N] [--seed S] [--checkpoint best] [--policy final] [--physics]
+[--with-pretrained]``: a trained pick-and-place run's greedy policy on new episodes (new object
+start noise), written to ``RUN/eval.json`` (``eval_physics.json`` with ``--physics``).
+
+``--physics`` evaluates a run trained with ``physics=False`` (the fast CPU study) with the UR3 in
+MJX: the kept actors are chosen as the run chose them (without physics), then tracked by the
+arm, grasping by friction; success is measured. ``--with-pretrained`` adds the pre-trained
+policy on the same episodes (``pretrained``: the paired comparison of the summary).
 
 Rebuilds the run from ``RUN/run.json`` (experiment, overrides, demo copy) and restores its
 checkpoint; trains nothing. The other experiments evaluate their final policy in training
@@ -35,6 +40,16 @@ def main(argv: list[str] | None = None) -> None:
         help="the checkpoint's kept actors (best greedy return in training) or its last ones "
         "(default: the run's own policy setting)",
     )
+    parser.add_argument(
+        "--physics",
+        action="store_true",
+        help="a physics=False run's policy tracked by the UR3 in MJX (success measured)",
+    )
+    parser.add_argument(
+        "--with-pretrained",
+        action="store_true",
+        help="also the pre-trained policy on the same episodes",
+    )
     args = parser.parse_args(argv)
     from hdmpjax.commands.runs import RunError, describe_added, load_run
 
@@ -50,32 +65,40 @@ def main(argv: list[str] | None = None) -> None:
             f"evaluation is in its summary.json (deterministic episodes: a re-run repeats it)"
         )
     from hdmpjax.training.pickplace import restore_run
-    from hdmpjax.training.pickplace_eval import check_last, evaluate_policy
+    from hdmpjax.training.pickplace_eval import check_last, evaluate_policy, pretrained_states
 
     run_cfg, cfg = cfg, dataclasses.replace(cfg, eval_episodes=args.episodes)
-    print(f"restoring {args.run} and compiling its evaluation ({args.episodes} episodes per seed)",
-          flush=True)  # fmt: skip
+    if args.physics:
+        cfg = dataclasses.replace(cfg, physics=True)
+    print(f"restoring {args.run} and compiling its evaluation ({args.episodes} episodes per seed"
+          f"{', MJX physics' if cfg.physics else ''})", flush=True)  # fmt: skip
     try:
-        evaluate, metrics_fn, states = restore_run(args.run, cfg, args.checkpoint, demo)
+        run_evaluate, metrics_fn, states = restore_run(args.run, run_cfg, args.checkpoint, demo)
+        evaluate = run_evaluate
+        if cfg.physics != run_cfg.physics:  # the physics plant's functions (states as above)
+            evaluate, metrics_fn, _ = restore_run(args.run, cfg, args.checkpoint, demo)
     except FileNotFoundError as err:
         sys.exit(f"error: {err}")
     except (ValueError, KeyError, TypeError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
     policy = args.policy or cfg.policy
-    if policy == "kept":  # with the run's own check of the last actors (check_last)
+    if args.with_pretrained:
+        paired, _ = evaluate_policy(cfg, evaluate, metrics_fn, pretrained_states(states), args.seed)
+    if policy == "kept":  # the run's own check of the last actors (check_last), as it ran
         from hdmpjax.training.train import kept_states
 
-        states = kept_states(check_last(run_cfg, evaluate, states))
+        states = kept_states(check_last(run_cfg, run_evaluate, states))
     report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, args.seed)
-    report["seed"] = args.seed
-    report["checkpoint"] = args.checkpoint
-    report["policy"] = policy
+    report.update(seed=args.seed, checkpoint=args.checkpoint, policy=policy, physics=cfg.physics)
+    if args.with_pretrained:
+        report["pretrained"] = paired
     from hdmpjax.training import rundir
 
-    rundir.write_json(args.run / "eval.json", report)  # atomic: a crash keeps the old eval.json
+    name = "eval_physics.json" if cfg.physics != run_cfg.physics else "eval.json"
+    rundir.write_json(args.run / name, report)  # atomic: a crash keeps the old one
     print(json.dumps(report, indent=1))
-    print(f"wrote {args.run / 'eval.json'}")
+    print(f"wrote {args.run / name}")
 
 
 if __name__ == "__main__":
