@@ -1,6 +1,9 @@
 """Pick-and-place (paper V-C): the 7-D option variables, eq. 7 term by term, a tiny MJX run."""
 
 import json
+import os
+import subprocess
+import sys
 
 import jax.numpy as jnp
 import numpy as np
@@ -112,13 +115,16 @@ def test_tiny_pickplace_run_in_mjx(tmp_path):
 def test_eval_physics_tracks_a_physics_free_runs_policy_with_the_ur3_in_mjx(tmp_path):
     """``hdmpjax eval RUN --physics``: a run trained without physics (the DMP's output is the
     pose, success unmeasured) has its policy tracked by the UR3 in MJX, with success measured
-    and the pre-trained policy beside it on the same episode. Slow (MJX compile on 2 cores)."""
+    and the pre-trained policy beside it on the same episode. Slow: the eval runs in its own
+    process at XLA's default -O2 (at the suite's -O0 its MJX episode ran past 25 minutes)."""
     out = tmp_path / "pp"
     sets = sum((["--set", s] for s in [*CPU, "physics=False", "replay_check=False"]), [])
     cli.main(["train", "pickplace", "--out", str(out), *sets])
     summary = json.loads((out / "summary.json").read_text())
     assert np.isnan(summary["success_rate"]) and summary["tracking_error_max_m"] == 0.0
-    cli.main(["eval", str(out), "--episodes", "1", "--physics", "--with-pretrained"])
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    cmd = ["eval", str(out), "--episodes", "1", "--physics", "--with-pretrained"]
+    subprocess.run([sys.executable, "-m", "hdmpjax", *cmd], env=env, check=True, timeout=1200)
     report = json.loads((out / "eval_physics.json").read_text())
     assert report["physics"] and report["nonfinite_episodes"] == 0
     for measured in (report, report["pretrained"]):
