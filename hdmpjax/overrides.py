@@ -132,9 +132,10 @@ def restore(template: Any, saved: dict) -> tuple[Any, list[str]]:
     added: list[str] = []
 
     def walk(node: Any, stored: dict, prefix: str) -> None:
-        names = {f.name for f in dataclasses.fields(node)}
-        for extra in sorted(set(stored) - names):
-            raise ConfigError(f"{prefix}{extra} is saved, but this hdmpjax has no such key")
+        extra = sorted(set(stored) - {f.name for f in dataclasses.fields(node)})
+        if extra:
+            keys = ", ".join(prefix + name for name in extra)
+            raise ConfigError(f"{keys} is saved, but this hdmpjax has no such key")
         for field in dataclasses.fields(node):
             key, value = prefix + field.name, getattr(node, field.name)
             if field.name not in stored:

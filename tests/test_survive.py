@@ -16,7 +16,7 @@ import matplotlib
 import numpy as np
 import pytest
 
-from hdmpjax import cli
+from hdmpjax import cli, registry
 from hdmpjax.overrides import apply_overrides, to_dict
 from hdmpjax.training import checkpoint, rundir
 from hdmpjax.training.logging import CSVLog
@@ -212,6 +212,7 @@ def test_resume_with_set_is_refused_naming_the_keys(tmp_path):
     run = tmp_path / "run"
     run.mkdir()
     (run / "run.json").write_text(json.dumps({"experiment": "viapoint", "overrides": []}))
+    (run / "config.json").write_text(json.dumps(to_dict(registry.load("viapoint")[1])))
     before = snapshot(run)
     with pytest.raises(SystemExit, match=r"would change seeds: 5 -> 2 \(start a new --out"):
         cli.main(["train", "--resume", str(run), "--set", "train.iterations=7", "--set", "seeds=2"])
