@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> None:
             f"error: eval restores pick-and-place runs; a {experiment.name} run's final greedy "
             f"evaluation is in its summary.json (deterministic episodes: a re-run repeats it)"
         )
-    from hdmpjax.training.pickplace import restore_run
+    from hdmpjax.training.pickplace import demonstration, make_pickplace, restore_run
     from hdmpjax.training.pickplace_eval import check_last, evaluate_policy, pretrained_states
 
     run_cfg, cfg = cfg, dataclasses.replace(cfg, eval_episodes=args.episodes)
@@ -75,8 +75,9 @@ def main(argv: list[str] | None = None) -> None:
     try:
         run_evaluate, metrics_fn, states = restore_run(args.run, run_cfg, args.checkpoint, demo)
         evaluate = run_evaluate
-        if cfg.physics != run_cfg.physics:  # the physics plant's functions (states as above)
-            evaluate, metrics_fn, _ = restore_run(args.run, cfg, args.checkpoint, demo)
+        if cfg.physics != run_cfg.physics:  # the physics plant's functions for the same states
+            reference = demonstration(cfg) if demo is None else demo
+            *_, evaluate, metrics_fn = make_pickplace(cfg, reference)
     except FileNotFoundError as err:
         sys.exit(f"error: {err}")
     except (ValueError, KeyError, TypeError) as err:
