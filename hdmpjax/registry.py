@@ -58,8 +58,9 @@ class Experiment:
     cpu_preset: tuple[str, ...] = ()
     """``--set`` overrides for a machine without a GPU when the user gives none."""
     config_kwargs: tuple[tuple[str, Any], ...] = ()
-    evaluate: bool = False
-    """``hdmpjax eval`` restores its checkpoint and runs new episodes (pick-and-place)."""
+    evaluate: str = ""
+    """``module:function(run, run_cfg, cfg, demo, args) -> dict`` with which ``hdmpjax eval``
+    restores the run's checkpoint and runs its policy on new episodes ('' : no ``eval``)."""
     check: str = ""
     """``module:function(cfg)`` raising ``ValueError`` that names the keys of a config the
     runner cannot run, called before the run directory is touched ('' : none)."""
@@ -87,6 +88,7 @@ def resolve(path: str):
 _PLOT = "hdmpjax.commands.plot"
 _PP = "hdmpjax.training.pickplace"
 _BB = "hdmpjax.training.blackbox"
+_EVAL = "hdmpjax.commands.evaluate"
 EXPERIMENTS: dict[str, Experiment] = {
     e.name: e
     for e in (
@@ -123,7 +125,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             demo="hdmpjax.demo.user:pickplace_demo",
             check=f"{_PP}:check_budget",
             cpu_preset=TINY_PICKPLACE,
-            evaluate=True,
+            evaluate=f"{_EVAL}:evaluate_hrl",
         ),
         Experiment(
             "pickplace_case2",
@@ -135,7 +137,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             check=f"{_PP}:check_budget",
             cpu_preset=TINY_PICKPLACE,
             config_kwargs=(("case", 2),),
-            evaluate=True,
+            evaluate=f"{_EVAL}:evaluate_hrl",
         ),
         Experiment(
             "pickplace_pibb",
@@ -145,6 +147,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "hdmpjax.commands.plot_pickplace:plot_pickplace",
             demo="hdmpjax.demo.user:pickplace_demo",
             cpu_preset=TINY_BLACKBOX,
+            evaluate=f"{_EVAL}:evaluate_search",
         ),
         Experiment(
             "pickplace_cmaes",
@@ -154,6 +157,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "hdmpjax.commands.plot_pickplace:plot_pickplace",
             demo="hdmpjax.demo.user:pickplace_demo",
             cpu_preset=TINY_BLACKBOX,
+            evaluate=f"{_EVAL}:evaluate_search",
         ),
     )
 }

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from hdmpjax import cli
 from hdmpjax.overrides import ConfigError, apply_overrides
 from hdmpjax.rl import rbf_options
 from hdmpjax.rl.blackbox import pibb_weights
+from hdmpjax.training import rundir
 from hdmpjax.training.blackbox import PickPlaceBlackBoxConfig, make_blackbox
 from hdmpjax.training.pickplace import demonstration
 
@@ -159,3 +161,36 @@ def test_tiny_runs_write_summary_metrics_and_compare(tmp_path, capsys):
     assert "pibb (pibb)" in table and "cmaes (cmaes)" in table
     assert "| hrl (hrl) |  | -1.500 | 1.2000 | 0.50 | 6 | 40 |" in table
     assert (tmp_path / "compare.png").exists()
+
+
+def test_eval_restores_a_searchs_mean_and_is_refused_while_the_run_is_owned(tmp_path, capsys):
+    """``hdmpjax eval`` on a search's run: its checkpointed mean and theta0, on the episodes of
+    the run's own final evaluation (seed + 10000), repeat the summary's returns; a second
+    process holding the run's lock (a training run) makes eval refuse, writing nothing."""
+    out = tmp_path / "pibb"
+    cli.main(["train", "pickplace_pibb", "--out", str(out),
+              *sum((["--set", s] for s in TINY), [])])  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    cli.main(["eval", str(out), "--episodes", "2", "--seed", "10000", "--with-pretrained"])
+    report = json.loads((out / "eval.json").read_text())
+    assert report["policy"] == "mean" and report["iteration"] == 2 and not report["physics"]
+    np.testing.assert_allclose(report["return_per_seed"], summary["return_per_seed"], rtol=1e-5)
+    np.testing.assert_allclose(
+        report["pretrained"]["return_per_seed"], summary["initial_return_per_seed"], rtol=1e-5
+    )
+    with pytest.raises(SystemExit, match="a search's policy is its mean"):
+        cli.main(["eval", str(out), "--episodes", "1", "--policy", "final"])
+    (out / "eval.json").unlink()
+    rundir.RunLock(out).acquire().release()  # this process's train and eval held it
+    holder = subprocess.Popen(  # holds out/run.lock as a training process does
+        [sys.executable, "-c", "import fcntl, os, sys, time; fd = os.open(sys.argv[1], "
+         "os.O_RDWR); fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB); print('held', flush=True);"
+         " time.sleep(60)", str(out / "run.lock")], stdout=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(SystemExit, match="is in use by process"):
+            cli.main(["eval", str(out), "--episodes", "1"])
+    finally:
+        holder.kill()
+        holder.wait()
+    assert not (out / "eval.json").exists()

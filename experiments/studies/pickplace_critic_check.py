@@ -197,8 +197,8 @@ def main(argv: list[str] | None = None) -> None:
         experiment, cfg, _, _ = load_run(args.run)
     except RunError as err:
         sys.exit(f"error: {err}")
-    if not experiment.evaluate:
-        sys.exit(f"error: {experiment.name!r} is not a pickplace experiment")
+    if not experiment.evaluate.endswith(":evaluate_hrl"):
+        sys.exit(f"error: {experiment.name!r} is not an HRL pick-and-place experiment")
     try:
         report = check_run(args.run, cfg, args.step, args.checkpoint)
     except ValueError as err:

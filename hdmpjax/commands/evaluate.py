@@ -3,11 +3,17 @@
 start noise), written to ``RUN/eval.json`` (``eval_physics.json`` with ``--physics``).
 
 ``--physics`` evaluates a run trained with ``physics=False`` (the fast CPU study) with the UR3 in
-MJX: the kept actors are chosen as the run chose them (without physics), then tracked by the
-arm, grasping by friction; success is measured. ``--with-pretrained`` adds the pre-trained
-policy on the same episodes (``pretrained``: the paired comparison of the summary).
+MJX: the policy is chosen as the run chose it (without physics), then tracked by the arm,
+grasping by friction; success is measured. ``--with-pretrained`` adds, on the same episodes,
+the policy the run started from (``pretrained``: the paired comparison of the summary).
 
-Rebuilds the run from ``RUN/run.json`` (experiment, overrides, demo copy) and restores its
+What is evaluated, by experiment: ``pickplace`` / ``pickplace_case2`` (HRL) the kept actors (best
+greedy return in training, the last ones checked as the run checked them) or with ``--policy
+final`` the last ones, the start the pre-trained actors; ``pickplace_pibb`` / ``_cmaes`` the
+search's mean, the start theta0 (the demo's fit).
+
+Rebuilds the run from ``RUN/run.json`` and ``RUN/config.json`` (experiment, config, demo copy),
+takes the run's lock (refused while a training process owns the directory) and restores its
 checkpoint; trains nothing. The other experiments evaluate their final policy in training
 (``summary.json``): their greedy policy is deterministic on fixed episodes, so a re-run
 would repeat it.
@@ -22,7 +28,7 @@ import sys
 from pathlib import Path
 
 
-def main(argv: list[str] | None = None) -> None:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path)
     parser.add_argument("--episodes", type=int, default=64, help="episodes per seed")
@@ -37,8 +43,8 @@ def main(argv: list[str] | None = None) -> None:
         "--policy",
         choices=("kept", "final"),
         default=None,
-        help="the checkpoint's kept actors (best greedy return in training) or its last ones "
-        "(default: the run's own policy setting)",
+        help="HRL runs: the checkpoint's kept actors (best greedy return in training) or its "
+        "last ones (default: the run's own policy setting)",
     )
     parser.add_argument(
         "--physics",
@@ -48,54 +54,103 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--with-pretrained",
         action="store_true",
-        help="also the pre-trained policy on the same episodes",
+        help="also the policy the run started from on the same episodes",
     )
-    args = parser.parse_args(argv)
+    return parser
+
+
+def evaluate_hrl(run: Path, run_cfg, cfg, demo, args) -> dict:
+    """The HRL run's kept (or final) actors, and with ``--with-pretrained`` its pre-trained
+    ones, on ``cfg.eval_episodes`` episodes per seed (``cfg.physics``: the plant they meet)."""
+    from hdmpjax.training.pickplace import demonstration, make_pickplace, restore_run
+    from hdmpjax.training.pickplace_eval import check_last, evaluate_policy, pretrained_states
+    from hdmpjax.training.train import kept_states
+
+    run_evaluate, metrics_fn, states = restore_run(run, run_cfg, args.checkpoint, demo)
+    evaluate = run_evaluate
+    if cfg.physics != run_cfg.physics:  # the physics plant's functions for the same states
+        reference = demonstration(cfg) if demo is None else demo
+        *_, evaluate, metrics_fn = make_pickplace(cfg, reference)
+    policy = args.policy or cfg.policy
+    if args.with_pretrained:
+        paired, _ = evaluate_policy(cfg, evaluate, metrics_fn, pretrained_states(states), args.seed)
+    if policy == "kept":  # the run's own check of the last actors (check_last), as it ran
+        states = kept_states(check_last(run_cfg, run_evaluate, states))
+    report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, args.seed)
+    report["policy"] = policy
+    if args.with_pretrained:
+        report["pretrained"] = paired
+    return report
+
+
+def evaluate_search(run: Path, run_cfg, cfg, demo, args) -> dict:
+    """The black-box search's mean, and with ``--with-pretrained`` theta0 (the demo's fit, where
+    the search started), on ``cfg.eval_episodes`` episodes per seed."""
+    import jax
+    import jax.numpy as jnp
+
+    from hdmpjax.training import checkpoint
+    from hdmpjax.training.blackbox import make_blackbox
+    from hdmpjax.training.pickplace import demonstration
+    from hdmpjax.training.pickplace_eval import evaluate_policy
+
+    if args.policy is not None:
+        sys.exit("error: --policy chooses among an HRL run's actors; a search's policy is its mean")
+    demo = demonstration(cfg) if demo is None else demo
+    trained = make_blackbox(run_cfg, demo)
+    keys = jax.random.split(jax.random.PRNGKey(run_cfg.seed), run_cfg.seeds)
+    like = jax.eval_shape(trained.init, keys)[0]
+    directory = run / "checkpoints" / run_cfg.blackbox.method
+    step = checkpoint.best_step(directory) if args.checkpoint == "best" else None
+    states = checkpoint.restore(directory, like, step)
+    z = jax.vmap(trained.optimizer.mean)(states.opt)
+    plant = trained if cfg.physics == run_cfg.physics else make_blackbox(cfg, demo)
+    report, _ = evaluate_policy(cfg, plant.evaluate, plant.metrics_fn, z, args.seed)
+    report.update(policy="mean", iteration=int(jax.device_get(states.iteration).reshape(-1)[0]))
+    if args.with_pretrained:
+        zeros = jnp.zeros_like(z)
+        report["pretrained"], _ = evaluate_policy(
+            cfg, plant.evaluate, plant.metrics_fn, zeros, args.seed
+        )
+    return report
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = _parser().parse_args(argv)
+    from hdmpjax import registry
     from hdmpjax.commands.runs import RunError, describe_added, load_run
+    from hdmpjax.training import rundir
 
     try:
-        experiment, cfg, demo, added = load_run(args.run)
+        experiment, run_cfg, demo, added = load_run(args.run)
     except RunError as err:
         sys.exit(f"error: {err}")
-    if added:
-        print(f"{args.run}: {describe_added(cfg, added)}", flush=True)
     if not experiment.evaluate:
         sys.exit(
             f"error: eval restores pick-and-place runs; a {experiment.name} run's final greedy "
             f"evaluation is in its summary.json (deterministic episodes: a re-run repeats it)"
         )
-    from hdmpjax.training.pickplace import demonstration, make_pickplace, restore_run
-    from hdmpjax.training.pickplace_eval import check_last, evaluate_policy, pretrained_states
-
-    run_cfg, cfg = cfg, dataclasses.replace(cfg, eval_episodes=args.episodes)
+    if args.episodes < 1:
+        sys.exit(f"error: --episodes must be >= 1, got {args.episodes}")
+    try:  # held to the end of the process: no training run writes checkpoints meanwhile
+        rundir.RunLock(args.run).acquire()
+    except (rundir.RunDirError, OSError) as err:
+        sys.exit(f"error: {err}")
+    if added:
+        print(f"{args.run}: {describe_added(run_cfg, added)}", flush=True)
+    cfg = dataclasses.replace(run_cfg, eval_episodes=args.episodes)
     if args.physics:
         cfg = dataclasses.replace(cfg, physics=True)
     print(f"restoring {args.run} and compiling its evaluation ({args.episodes} episodes per seed"
           f"{', MJX physics' if cfg.physics else ''})", flush=True)  # fmt: skip
     try:
-        run_evaluate, metrics_fn, states = restore_run(args.run, run_cfg, args.checkpoint, demo)
-        evaluate = run_evaluate
-        if cfg.physics != run_cfg.physics:  # the physics plant's functions for the same states
-            reference = demonstration(cfg) if demo is None else demo
-            *_, evaluate, metrics_fn = make_pickplace(cfg, reference)
+        report = registry.resolve(experiment.evaluate)(args.run, run_cfg, cfg, demo, args)
     except FileNotFoundError as err:
         sys.exit(f"error: {err}")
     except (ValueError, KeyError, TypeError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
-    policy = args.policy or cfg.policy
-    if args.with_pretrained:
-        paired, _ = evaluate_policy(cfg, evaluate, metrics_fn, pretrained_states(states), args.seed)
-    if policy == "kept":  # the run's own check of the last actors (check_last), as it ran
-        from hdmpjax.training.train import kept_states
-
-        states = kept_states(check_last(run_cfg, run_evaluate, states))
-    report, _ = evaluate_policy(cfg, evaluate, metrics_fn, states, args.seed)
-    report.update(seed=args.seed, checkpoint=args.checkpoint, policy=policy, physics=cfg.physics)
-    if args.with_pretrained:
-        report["pretrained"] = paired
-    from hdmpjax.training import rundir
-
+    report.update(seed=args.seed, checkpoint=args.checkpoint, physics=cfg.physics)
     name = "eval_physics.json" if cfg.physics != run_cfg.physics else "eval.json"
     rundir.write_json(args.run / name, report)  # atomic: a crash keeps the old one
     print(json.dumps(report, indent=1))
