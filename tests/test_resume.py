@@ -142,7 +142,7 @@ def test_overwritten_checkpoint_bytes_fall_back_a_step_and_resume_identically(tm
     for agent in ("hrl", "flat"):
         assert f"[{agent}] pre-trained state restored" in done.stdout
     assert (step.parent / "4.unreadable").is_dir() and (step.parent / "4").is_dir()  # redone
-    assert "took over the stale lock" in err  # the copied run.lock names a dead process
+    assert "took over the stale lock" not in err  # the run ended normally: no owner left
     assert_same_run(full, broken)
 
 

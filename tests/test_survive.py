@@ -90,6 +90,25 @@ def test_a_live_owner_is_refused_with_its_pid_and_a_dead_ones_lock_taken_over(tm
         lock.release()
 
 
+def test_an_owner_that_exits_normally_leaves_no_owner_behind(tmp_path, capsys):
+    """The lock file of a process that ended normally is empty: the next owner takes the lock
+    without the note that the previous one was killed."""
+    run = tmp_path / "run"
+    run.mkdir()
+    subprocess.run(
+        [sys.executable, "-c", "from hdmpjax.training.rundir import RunLock; "
+         f"RunLock({str(run)!r}).acquire()"], cwd=ROOT, check=True,
+    )  # fmt: skip
+    assert (run / "run.lock").read_text() == ""
+    lock = rundir.RunLock(run).acquire()
+    try:
+        assert "stale" not in capsys.readouterr().err
+        assert json.loads((run / "run.lock").read_text())["pid"] == os.getpid()
+    finally:
+        lock.release()
+    assert (run / "run.lock").read_text() == ""
+
+
 def _writers(tmp_path: Path):
     fig = plt.figure(figsize=(1, 1))
     log = CSVLog(tmp_path / "metrics.csv", tensorboard=False)

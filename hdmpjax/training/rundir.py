@@ -5,7 +5,8 @@
   is written*, takes the directory's lock, then writes ``config.json`` / ``run.json``.
 - ``RunLock``: ``run.lock`` holds the owner's pid and host under an ``flock``; the kernel drops
   the flock when the owner dies, so a stale lock (dead pid) is taken over and a live owner is
-  refused with its pid and host.
+  refused with its pid and host. An owner that exits normally empties the file (``atexit``), so
+  the "took over the stale lock" note means that the previous owner was killed.
 - ``atomic_write`` (and ``write_text``, ``write_json``, ``savez``, ``savefig``): every file a run
   writes goes to a temporary name in the same directory, is fsync'ed and ``os.replace``'d onto
   the final name, so a crash or a full disk leaves the previous version, never a truncated one.
@@ -13,6 +14,7 @@
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import errno
 import fcntl
@@ -169,12 +171,17 @@ class RunLock:
         os.fsync(fd)
         self.fd = fd
         RunLock._held[self.path] = self
+        atexit.register(self.release)
         return self
 
     def release(self) -> None:
+        """Empties the file (no owner) and drops the flock."""
         if self.fd is None:
             return
         RunLock._held.pop(self.path, None)
+        atexit.unregister(self.release)
+        with contextlib.suppress(OSError):  # a removed directory: the flock still goes
+            os.ftruncate(self.fd, 0)
         fcntl.flock(self.fd, fcntl.LOCK_UN)
         os.close(self.fd)
         self.fd = None
