@@ -131,6 +131,8 @@ def test_tiny_runs_write_summary_metrics_and_compare(tmp_path, capsys):
         assert len(summary["return_per_seed"]) == len(summary["initial_return_per_seed"]) == 1
         assert summary["theta0_reference_error_max_m"] < 0.05  # 4 RBFs: measured 33 mm
         assert np.isnan(summary["success_rate"])  # not measured without physics
+        # ... but the mean's reference is played in C MuJoCo (4 RBFs: 33 mm off, not placed)
+        assert summary["replay"]["seeds"] == 1 and len(summary["replay"]["placed_per_seed"]) == 1
         rows = list(csv.DictReader((out / "metrics.csv").open()))
         assert [r["agent"] for r in rows] == [method, method]
         walls = [float(r["train_wall_s"]) for r in rows]

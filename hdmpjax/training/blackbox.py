@@ -45,7 +45,7 @@ from hdmpjax.training import rundir
 from hdmpjax.training.builder import DMPConfig
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace_config import PickPlaceConfig, demonstration, env_config
-from hdmpjax.training.pickplace_eval import evaluate_policy
+from hdmpjax.training.pickplace_eval import evaluate_policy, replay_learned
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
 from hdmpjax.training.train import TrainConfig
 
@@ -243,9 +243,10 @@ def cmaes_config() -> PickPlaceBlackBoxConfig:
 
 def run_blackbox(cfg: PickPlaceBlackBoxConfig, out: Path, resume: bool = False, demo=None) -> dict:
     """Searches from the demo's fit (``demo`` or the generated one), evaluates the final mean
-    and theta0 on the HRL's evaluation episodes; writes ``metrics.csv``, ``summary.json`` and
-    ``trajectories.npz`` into ``out``. A resumed search continues from its last checkpoint
-    (its ``train_wall_s`` then counts from the resume)."""
+    and theta0 on the HRL's evaluation episodes (without physics and with ``replay_check``, the
+    mean's reference also in the C MuJoCo replay, as ``pickplace`` does); writes
+    ``metrics.csv``, ``summary.json`` and ``trajectories.npz`` into ``out``. A resumed search
+    continues from its last checkpoint (its ``train_wall_s`` then counts from the resume)."""
     prepare_run_dir(cfg, out, resume)
     demo = demonstration(cfg) if demo is None else np.asarray(demo)
     name = cfg.blackbox.method
@@ -301,5 +302,10 @@ def run_blackbox(cfg: PickPlaceBlackBoxConfig, out: Path, resume: bool = False, 
         initial_reference=first0["learned_reference"],
         **first,
     )
+    if not cfg.physics and cfg.replay_check:  # the mean's path, searched without physics
+        rundir.write_json(out / "summary.json", summary)  # kept if the replay fails
+        summary["replay"] = replay_learned(cfg, first)
+        print(f"C MuJoCo replay: {summary['replay']['placed']} of {cfg.seeds} seeds' means "
+              "place the cylinder", flush=True)  # fmt: skip
     rundir.write_json(out / "summary.json", summary)
     return summary
