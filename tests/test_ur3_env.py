@@ -69,6 +69,20 @@ def test_c_mujoco_playback_places_object_on_shelf(case):
     assert r["object_upright"][-1] > 0.985
     assert r["tcp_err"].mean() <= 5e-3 and r["tcp_err"].max() <= 15e-3  # measured 0.18 / 0.45 mm
     assert (np.abs(r["arm_force"]) <= np.array([56, 56, 28, 12, 12, 12]) + 1e-6).all()
+    assert not r["shelf_contacts"].any()  # the demo clears the shelf's walls
+
+
+def test_c_mujoco_playback_counts_the_arms_contacts_with_the_shelf(env):
+    """The demo with its second half moved 6 cm to the right (-y, ramped in over 50 steps from
+    55 % of the episode) drives the gripper into the shelf's right wall: measured 214 steps of
+    contact and 132 mm of tracking error (the demo itself: none, 0.5 mm)."""
+    actions = _actions(U.pick_and_place())
+    steps = np.arange(len(actions))
+    actions[:, 1] -= 0.06 * np.clip((steps - 0.55 * len(actions)) / 50, 0, 1)
+    r = playback(env, actions)
+    touching = np.nonzero(r["shelf_contacts"])[0]
+    assert len(touching) > 50 and touching[0] > 0.55 * len(actions)
+    assert r["tcp_err"].max() > 0.05  # the wall holds the arm back
 
 
 def test_c_mujoco_playback_open_gripper_leaves_object_on_floor(env):

@@ -57,6 +57,7 @@ def main(argv: list[str] | None = None) -> None:
                 f"seed {seed} {name:10s}: reference {r['reference_path_m']:.3f} m, tracked "
                 f"{r['tracked_path_m']:.3f} m (max error {1e3 * r['tracking_error_max_m']:.1f} mm)"
                 f", placed={r['placed']} ({1e3 * r['object_to_target_m']:.1f} mm from the target)"
+                f", {r['shelf_contact_steps']} steps touching the shelf"
             )
     print(f"wrote {args.run / 'replay.json'}")
 

@@ -32,7 +32,8 @@ def playback(
 
     Returns:
       dict with tcp (T, 3) reached TCP, tcp_err (T,), ik_pos_err (T,), object_pos (T, 3),
-      object_upright (T,), arm_force (T, 6) actuator forces at the last sub-step, nonfinite (bool).
+      object_upright (T,), arm_force (T, 6) actuator forces at the last sub-step, shelf_contacts
+      (T,) contacts of the arm or gripper with the shelf after the step, nonfinite (bool).
     """
     m = env.mj_model
     d = mujoco.MjData(m)
@@ -44,9 +45,9 @@ def playback(
     ctrl_fn = jax.jit(env.substep_ctrl)
     q_ref = env.home_q
     n = env.n_substeps
-    out = {
-        k: [] for k in ("tcp", "tcp_err", "ik_pos_err", "object_pos", "object_upright", "arm_force")
-    }
+    shelf, robot = shelf_and_robot_geoms(m)
+    keys = ("tcp", "tcp_err", "ik_pos_err", "object_pos", "object_upright", "arm_force")
+    out = {k: [] for k in (*keys, "shelf_contacts")}
     for t, a in enumerate(np.asarray(actions)):
         res = targets(q_ref, jnp.asarray(a))
         for s in range(n):
@@ -61,6 +62,10 @@ def playback(
         out["object_pos"].append(d.xpos[env.object_body].copy())
         out["object_upright"].append(1.0 - 2.0 * (xq[1] ** 2 + xq[2] ** 2))
         out["arm_force"].append(d.actuator_force[env.arm_act].copy())
+        pairs = [(c.geom1, c.geom2) for c in d.contact[: d.ncon]]
+        out["shelf_contacts"].append(
+            sum((a in shelf and b in robot) or (b in shelf and a in robot) for a, b in pairs)
+        )
         if on_step is not None:
             on_step(t, d)
     result = {k: np.asarray(v) for k, v in out.items()}
@@ -68,12 +73,23 @@ def playback(
     return result
 
 
+def shelf_and_robot_geoms(m: mujoco.MjModel) -> tuple[set[int], set[int]]:
+    """The shelf's geoms (named ``shelf_*``) and the robot's (those of ``base`` and the bodies
+    under it: links, gripper, fingers)."""
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(m.ngeom)]
+    base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+    robot = {g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == base}
+    return {g for g, name in enumerate(names) if name.startswith("shelf")}, robot
+
+
 def place_reference(
     env: UR3PickPlace, reference: np.ndarray, object_pos: np.ndarray | None = None
 ) -> dict:
     """A (T + 1, 7) pose reference (x, y, z, orientation vector, gripper e), its start included,
     played from the home keyframe with the cylinder at ``object_pos``: whether the object ends
-    placed (within ``place_tol`` of ``place_target``, upright, finite), and the tracked path."""
+    placed (within ``place_tol`` of ``place_target``, upright, finite), the tracked path, and
+    for how many control steps the arm or gripper touched the shelf (eq. 7 does not see it; a
+    path learned without physics can brush the shelf and still place)."""
     steps = jnp.asarray(reference[1:])
     actions = jax.vmap(lambda r: make_action(r[:3], vector_to_quat(r[3:6]), r[6]))(steps)
     r = playback(env, np.asarray(actions), object_pos)
@@ -87,4 +103,5 @@ def place_reference(
         "object_upright": upright,
         "tracked_path_m": path_length(tcp),
         "tracking_error_max_m": float(r["tcp_err"].max()),
+        "shelf_contact_steps": int(np.count_nonzero(r["shelf_contacts"])),
     }
