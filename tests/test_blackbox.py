@@ -182,6 +182,8 @@ def test_eval_restores_a_searchs_mean_and_is_refused_while_the_run_is_owned(tmp_
     )
     with pytest.raises(SystemExit, match="a search's policy is its mean"):
         cli.main(["eval", str(out), "--episodes", "1", "--policy", "final"])
+    with pytest.raises(SystemExit, match="--episodes must be >= 1, got 0"):
+        cli.main(["eval", str(out), "--episodes", "0"])
     (out / "eval.json").unlink()
     rundir.RunLock(out).acquire().release()  # this process's train and eval held it
     holder = subprocess.Popen(  # holds out/run.lock as a training process does
