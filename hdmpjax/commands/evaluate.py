@@ -99,10 +99,8 @@ def evaluate_search(run: Path, run_cfg, cfg, demo, args) -> dict:
     demo = demonstration(cfg) if demo is None else demo
     trained = make_blackbox(run_cfg, demo)
     keys = jax.random.split(jax.random.PRNGKey(run_cfg.seed), run_cfg.seeds)
-    like = jax.eval_shape(trained.init, keys)[0]
     directory = run / "checkpoints" / run_cfg.blackbox.method
-    step = checkpoint.best_step(directory) if args.checkpoint == "best" else None
-    states = checkpoint.restore(directory, like, step)
+    states = checkpoint.restore_trained(directory, trained.init, keys, args.checkpoint)
     z = jax.vmap(trained.optimizer.mean)(states.opt)
     plant = trained if cfg.physics == run_cfg.physics else make_blackbox(cfg, demo)
     report, _ = evaluate_policy(cfg, plant.evaluate, plant.metrics_fn, z, args.seed)

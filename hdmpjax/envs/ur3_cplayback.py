@@ -62,10 +62,8 @@ def playback(
         out["object_pos"].append(d.xpos[env.object_body].copy())
         out["object_upright"].append(1.0 - 2.0 * (xq[1] ** 2 + xq[2] ** 2))
         out["arm_force"].append(d.actuator_force[env.arm_act].copy())
-        pairs = [(c.geom1, c.geom2) for c in d.contact[: d.ncon]]
-        out["shelf_contacts"].append(
-            sum((a in shelf and b in robot) or (b in shelf and a in robot) for a, b in pairs)
-        )
+        g1, g2 = d.contact.geom[: d.ncon].T
+        out["shelf_contacts"].append(int(np.sum((shelf[g1] & robot[g2]) | (shelf[g2] & robot[g1]))))
         if on_step is not None:
             on_step(t, d)
     result = {k: np.asarray(v) for k, v in out.items()}
@@ -73,13 +71,12 @@ def playback(
     return result
 
 
-def shelf_and_robot_geoms(m: mujoco.MjModel) -> tuple[set[int], set[int]]:
-    """The shelf's geoms (named ``shelf_*``) and the robot's (those of ``base`` and the bodies
-    under it: links, gripper, fingers)."""
+def shelf_and_robot_geoms(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """Masks (ngeom,) of the shelf's geoms (named ``shelf_*``) and the robot's (those of
+    ``base`` and the bodies under it: links, gripper, fingers)."""
     names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(m.ngeom)]
     base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
-    robot = {g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == base}
-    return {g for g, name in enumerate(names) if name.startswith("shelf")}, robot
+    return np.char.startswith(names, "shelf"), m.body_rootid[m.geom_bodyid] == base
 
 
 def place_reference(

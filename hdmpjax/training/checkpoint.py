@@ -330,3 +330,13 @@ def restored_step(directory: str | Path, like: Any) -> tuple[int, Any]:
     for bad in unreadable:
         (directory / str(bad)).rename(directory / f"{bad}.unreadable")
     return step, state
+
+
+def restore_trained(directory: str | Path, init, keys, which: str = "latest") -> Any:
+    """A run's trained states from ``directory``: the ``latest`` or the ``best`` checkpoint
+    (by greedy return), in the structure of ``init(keys)[0]`` (``jax.eval_shape``: nothing is
+    pre-trained or run)."""
+    if which not in ("latest", "best"):
+        raise ValueError(f"checkpoint must be 'latest' or 'best', not {which!r}")
+    like = jax.eval_shape(init, keys)[0]
+    return restore(directory, like, best_step(directory) if which == "best" else None)

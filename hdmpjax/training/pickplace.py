@@ -175,13 +175,8 @@ def restore_run(run: Path, cfg: PickPlaceConfig, which: str = "latest", demo=Non
     """The compiled functions of ``run``'s config (and demo) and its trained states, the
     ``latest`` or the ``best`` checkpoint (no training: the states' structure comes from
     ``jax.eval_shape``)."""
-    if which not in ("latest", "best"):
-        raise ValueError(f"checkpoint must be 'latest' or 'best', not {which!r}")
     demo = demonstration(cfg) if demo is None else np.asarray(demo)
     _, init, _, evaluate, metrics_fn = make_pickplace(cfg, demo)
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
-    like = jax.eval_shape(init, keys)[0]
-    directory = run / "checkpoints" / "hrl"
-    step = checkpoint.best_step(directory) if which == "best" else None
-    states = checkpoint.restore(directory, like, step)
+    states = checkpoint.restore_trained(run / "checkpoints" / "hrl", init, keys, which)
     return evaluate, metrics_fn, states
