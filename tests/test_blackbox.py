@@ -167,7 +167,8 @@ def test_tiny_runs_write_summary_metrics_and_compare(tmp_path, capsys):
 
 def test_eval_restores_a_searchs_mean_and_is_refused_while_the_run_is_owned(tmp_path, capsys):
     """``hdmpjax eval`` on a search's run: its checkpointed mean and theta0, on the episodes of
-    the run's own final evaluation (seed + 10000), repeat the summary's returns; a second
+    the run's own final evaluation (seed + 10000), repeat the summary's returns; ``--out``
+    writes another file and leaves eval.json as it was; a second
     process holding the run's lock (a training run) makes eval refuse, writing nothing."""
     out = tmp_path / "pibb"
     cli.main(["train", "pickplace_pibb", "--out", str(out),
@@ -184,6 +185,26 @@ def test_eval_restores_a_searchs_mean_and_is_refused_while_the_run_is_owned(tmp_
         cli.main(["eval", str(out), "--episodes", "1", "--policy", "final"])
     with pytest.raises(SystemExit, match="--episodes must be >= 1, got 0"):
         cli.main(["eval", str(out), "--episodes", "0"])
+    with pytest.raises(SystemExit, match="--out must name a .json file"):
+        cli.main(["eval", str(out), "--episodes", "1", "--out", "seed7.txt"])
+    with pytest.raises(SystemExit, match="no directory"):
+        cli.main(["eval", str(out), "--episodes", "1", "--out", str(tmp_path / "no" / "a.json")])
+    cli.main(["eval", str(out), "--episodes", "2", "--seed", "7", "--out", "seed7.json"])
+    assert json.loads((out / "seed7.json").read_text())["seed"] == 7  # eval.json left alone:
+    assert json.loads((out / "eval.json").read_text()) == report
+    sys.path.insert(0, str(ROOT / "experiments" / "studies"))
+    import merge_evals  # two parts on disjoint episodes: per-seed means, counts summed
+
+    merge_evals.main(
+        [str(out / "seed7.json"), str(out / "eval.json"), "--out", str(tmp_path / "m.json")]
+    )
+    merged = json.loads((tmp_path / "m.json").read_text())
+    assert merged["seed"] == [7, 10000] and merged["eval_episodes"] == 2 * report["eval_episodes"]
+    seed7 = json.loads((out / "seed7.json").read_text())
+    np.testing.assert_allclose(merged["return_per_seed"], np.mean(
+        [seed7["return_per_seed"], report["return_per_seed"]], axis=0), rtol=1e-6)  # fmt: skip
+    with pytest.raises(SystemExit, match="share an episode seed"):
+        merge_evals.main([str(out / "eval.json")] * 2 + ["--out", str(tmp_path / "n.json")])
     (out / "eval.json").unlink()
     rundir.RunLock(out).acquire().release()  # this process's train and eval held it
     holder = subprocess.Popen(  # holds out/run.lock as a training process does

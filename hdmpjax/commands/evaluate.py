@@ -1,6 +1,7 @@
 """``hdmpjax eval RUN [--episodes N] [--seed S] [--checkpoint best] [--policy final] [--physics]
 [--with-pretrained]``: a trained pick-and-place run's greedy policy on new episodes (new object
-start noise), written to ``RUN/eval.json`` (``eval_physics.json`` with ``--physics``).
+start noise), written to ``RUN/eval.json`` (``eval_physics.json`` with ``--physics``; ``--out``
+names another file, so evaluations on other episode seeds do not overwrite each other).
 
 ``--physics`` evaluates a run trained with ``physics=False`` (the fast CPU study) with the UR3 in
 MJX: the policy is chosen as the run chose it (without physics), then tracked by the arm,
@@ -56,7 +57,26 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also the policy the run started from on the same episodes",
     )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="the report's file: a bare name goes into RUN (default: eval.json, "
+        "eval_physics.json with --physics)",
+    )
     return parser
+
+
+def _report_path(args, physics_added: bool) -> Path:
+    """Where the report goes, checked before the evaluation runs (a bad path would lose it)."""
+    if args.out is None:
+        return args.run / ("eval_physics.json" if physics_added else "eval.json")
+    out = args.run / args.out if args.out.parent == Path(".") else args.out
+    if out.suffix != ".json":
+        sys.exit(f"error: --out must name a .json file, got {args.out}")
+    if not out.parent.is_dir():
+        sys.exit(f"error: --out {args.out}: no directory {out.parent}")
+    return out
 
 
 def evaluate_hrl(run: Path, run_cfg, cfg, demo, args) -> dict:
@@ -130,6 +150,7 @@ def main(argv: list[str] | None = None) -> None:
         )
     if args.episodes < 1:
         sys.exit(f"error: --episodes must be >= 1, got {args.episodes}")
+    out = _report_path(args, args.physics and not run_cfg.physics)
     try:  # held to the end of the process: no training run writes checkpoints meanwhile
         rundir.RunLock(args.run).acquire()
     except (rundir.RunDirError, OSError) as err:
@@ -149,10 +170,9 @@ def main(argv: list[str] | None = None) -> None:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
     report.update(seed=args.seed, checkpoint=args.checkpoint, physics=cfg.physics)
-    name = "eval_physics.json" if cfg.physics != run_cfg.physics else "eval.json"
-    rundir.write_json(args.run / name, report)  # atomic: a crash keeps the old one
+    rundir.write_json(out, report)  # atomic: a crash keeps the old one
     print(json.dumps(report, indent=1))
-    print(f"wrote {args.run / name}")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":
