@@ -72,9 +72,10 @@ def assert_same_run(a: Path, b: Path) -> None:
         assert best is not None and best == checkpoint.best(b / "checkpoints" / agent)
 
 
-def start(out: Path) -> subprocess.Popen:
+def start(out: Path, *args: str) -> subprocess.Popen:
+    """``hdmpjax train`` of ``ARGS`` into ``out`` (or ``args``, e.g. ``--resume out``)."""
     return subprocess.Popen(
-        [sys.executable, "-m", "hdmpjax", "train", *ARGS, "--out", str(out)],
+        [sys.executable, "-m", "hdmpjax", "train", *(args or (*ARGS, "--out", str(out)))],
         cwd=ROOT,
         env=ENV,
         stdout=subprocess.DEVNULL,
@@ -90,21 +91,12 @@ def wait_for(proc: subprocess.Popen, path: Path) -> None:
     assert proc.poll() is None, "the run finished before it could be stopped"
 
 
-def test_sigkill_then_resume_is_bit_identical(tmp_path, full):
+def test_sigterm_then_sigkill_mid_resume_then_resume_is_bit_identical(tmp_path, full):
+    """SIGTERM finishes and checkpoints the chunk in flight and exits 143; the resumed run is
+    then killed with SIGKILL mid-way; resumed again, it ends bit-identical to the unbroken one."""
     broken = tmp_path / "broken"
     proc = start(broken)
-    wait_for(proc, broken / "checkpoints" / "hrl" / "2")  # orbax renames a step dir when done
-    proc.send_signal(signal.SIGKILL)
-    proc.communicate()
-    assert not (broken / "summary.json").exists()
-    train("--resume", str(broken))
-    assert_same_run(full, broken)
-
-
-def test_sigterm_checkpoints_the_finished_chunk_exits_143_and_resumes_identically(tmp_path, full):
-    broken = tmp_path / "broken"
-    proc = start(broken)
-    wait_for(proc, broken / "checkpoints" / "hrl" / "1")
+    wait_for(proc, broken / "checkpoints" / "hrl" / "1")  # orbax renames a step dir when done
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 143, err
@@ -120,6 +112,11 @@ def test_sigterm_checkpoints_the_finished_chunk_exits_143_and_resumes_identicall
         logged = [int(r["iteration"]) for r in rows if r["agent"] == agent]
         # the chunk in flight at the signal was finished, logged and checkpointed: nothing lost
         assert max(logged, default=-1) + 1 == max(steps, default=0), agent
+    proc = start(broken, "--resume", str(broken))
+    wait_for(proc, broken / "checkpoints" / "flat" / "1")
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate()
+    assert not (broken / "summary.json").exists()
     train("--resume", str(broken))
     assert_same_run(full, broken)
 
@@ -146,13 +143,21 @@ def test_overwritten_checkpoint_bytes_fall_back_a_step_and_resume_identically(tm
     assert_same_run(full, broken)
 
 
-def test_resume_with_more_iterations_extends_a_finished_run(tmp_path, full):
+def test_resume_with_more_iterations_extends_a_finished_run_with_its_own_config(tmp_path, full):
     """``--resume RUN --set train.iterations=6`` trains a finished 4-iteration run on from its
-    last checkpoint (no pre-training) and records the new budget; fewer iterations are refused."""
+    last checkpoint (no pre-training) and records the new budget; fewer iterations are refused.
+    A config.json value today's default no longer has is kept, and a key added since gets its
+    earlier value, recorded."""
     run = tmp_path / "run"
     shutil.copytree(full, run)
+    config = json.loads((run / "config.json").read_text())
+    config["goal_margin"] = 0.12  # today's default is 0.1
+    del config["pretrain_lr_end"]  # a key added since
+    (run / "config.json").write_text(json.dumps(config))
     done = train("--resume", str(run), "--set", "train.iterations=6")
     assert "train.iterations: 4 -> 6" in done.stdout
+    assert "keys added to hdmpjax since the run was made" in done.stdout
+    assert "pretrain_lr_end=None" in done.stdout
     assert "[hrl] pre-trained state restored" in done.stdout
     rows = list(csv.DictReader((run / "metrics.csv").open()))
     for agent in ("hrl", "flat"):
@@ -162,30 +167,13 @@ def test_resume_with_more_iterations_extends_a_finished_run(tmp_path, full):
     full_rows = list(csv.DictReader((full / "metrics.csv").open()))
     kept = [r for r in rows if int(r["iteration"]) < 4]
     assert sorted(map(str, kept)) == sorted(map(str, full_rows))  # the first 4 untouched
-    assert json.loads((run / "config.json").read_text())["train"]["iterations"] == 6
+    after = json.loads((run / "config.json").read_text())
+    assert after["train"]["iterations"] == 6
+    assert after["goal_margin"] == 0.12 and after["pretrain_lr_end"] is None
     assert json.loads((run / "run.json").read_text())["overrides"][-1] == "train.iterations=6"
     with pytest.raises(subprocess.CalledProcessError) as err:
         train("--resume", str(run), "--set", "train.iterations=2")
     assert "a resume may extend a run, not shorten it" in err.value.stderr
-
-
-def test_resume_keeps_the_runs_own_config_after_a_default_changed_or_a_key_was_added(
-    tmp_path, full
-):
-    """A run whose config.json holds a value today's default no longer has, and lacks a key
-    added since, resumes with its own value and the added key's earlier value, recorded."""
-    run = tmp_path / "run"
-    shutil.copytree(full, run)
-    config = json.loads((run / "config.json").read_text())
-    config["goal_margin"] = 0.12  # today's default is 0.1
-    del config["pretrain_lr_end"]  # a key added since
-    (run / "config.json").write_text(json.dumps(config))
-    done = train("--resume", str(run), "--set", "train.iterations=5")
-    assert "keys added to hdmpjax since the run was made" in done.stdout
-    assert "pretrain_lr_end=None" in done.stdout
-    after = json.loads((run / "config.json").read_text())
-    assert after["goal_margin"] == 0.12 and after["pretrain_lr_end"] is None
-    assert after["train"]["iterations"] == 5
 
 
 def test_resume_refuses_a_damaged_config(tmp_path):
