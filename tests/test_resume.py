@@ -72,10 +72,10 @@ def assert_same_run(a: Path, b: Path) -> None:
         assert best is not None and best == checkpoint.best(b / "checkpoints" / agent)
 
 
-def start(out: Path, *args: str) -> subprocess.Popen:
-    """``hdmpjax train`` of ``ARGS`` into ``out`` (or ``args``, e.g. ``--resume out``)."""
+def start(*args: str) -> subprocess.Popen:
+    """``hdmpjax train *args`` in the background (``train``'s arguments)."""
     return subprocess.Popen(
-        [sys.executable, "-m", "hdmpjax", "train", *(args or (*ARGS, "--out", str(out)))],
+        [sys.executable, "-m", "hdmpjax", "train", *args],
         cwd=ROOT,
         env=ENV,
         stdout=subprocess.DEVNULL,
@@ -95,7 +95,7 @@ def test_sigterm_then_sigkill_mid_resume_then_resume_is_bit_identical(tmp_path, 
     """SIGTERM finishes and checkpoints the chunk in flight and exits 143; the resumed run is
     then killed with SIGKILL mid-way; resumed again, it ends bit-identical to the unbroken one."""
     broken = tmp_path / "broken"
-    proc = start(broken)
+    proc = start(*ARGS, "--out", str(broken))
     wait_for(proc, broken / "checkpoints" / "hrl" / "1")  # orbax renames a step dir when done
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=300)
@@ -112,7 +112,7 @@ def test_sigterm_then_sigkill_mid_resume_then_resume_is_bit_identical(tmp_path, 
         logged = [int(r["iteration"]) for r in rows if r["agent"] == agent]
         # the chunk in flight at the signal was finished, logged and checkpointed: nothing lost
         assert max(logged, default=-1) + 1 == max(steps, default=0), agent
-    proc = start(broken, "--resume", str(broken))
+    proc = start("--resume", str(broken))
     wait_for(proc, broken / "checkpoints" / "flat" / "1")
     proc.send_signal(signal.SIGKILL)
     proc.communicate()
