@@ -20,7 +20,13 @@ jax.config.update("jax_numpy_rank_promotion", "raise")
 jax.config.update("jax_compilation_cache_dir", tempfile.mkdtemp(prefix="hdmpjax-xla-cache-"))
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
 
-LONGEST_FIRST = ("test_resume.py", "test_ur3_env.py", "test_user_demo.py", "test_training.py")
+LONGEST_FIRST = (
+    "test_resume.py",
+    "test_ur3_env.py",
+    "test_exploration.py",
+    "test_reach.py",
+    "test_user_demo.py",
+)
 """The longest files of ``make test`` (1.5-5 min each on 2 cores), collected first: with
 ``--no-loadscope-reorder`` (Makefile) xdist's ``loadfile`` hands them out at the start and the
 short files fill in beside them. The MJX pick-and-place runs are ``slow`` (``make test-all``)."""

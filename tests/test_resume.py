@@ -1,5 +1,6 @@
-"""A via-point run killed with SIGKILL or stopped by SIGTERM mid-way, or whose newest
-checkpoint was damaged, and resumed ends bit-identical to an unbroken one (issue 20)."""
+"""The via-point experiment end to end through the CLI with a tiny budget: the unbroken run's
+directory, and a run killed with SIGKILL or stopped by SIGTERM mid-way, or whose newest
+checkpoint was damaged, that resumed ends bit-identical to the unbroken one."""
 
 import csv
 import json
@@ -12,6 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 
@@ -20,8 +22,8 @@ from hdmpjax.training import checkpoint
 ROOT = Path(__file__).resolve().parents[1]
 SETS = [
     "seeds=2",
-    "pretrain_iters=300",
-    "goal_copies=1",
+    "pretrain_iters=4000",  # the pre-trained agent ends near the demo's end (below)
+    "goal_copies=2",
     "train.num_envs=4",
     "train.iterations=4",
     "train.iterations_per_chunk=1",
@@ -89,6 +91,50 @@ def wait_for(proc: subprocess.Popen, path: Path) -> None:
     while not path.exists() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.05)
     assert proc.poll() is None, "the run finished before it could be stopped"
+
+
+def test_run_directory_holds_config_metrics_checkpoints_and_summary(full):
+    config = json.loads((full / "config.json").read_text())
+    summary = json.loads((full / "summary.json").read_text())
+    assert config["train"]["iterations"] == 4
+    rows = list(csv.DictReader((full / "metrics.csv").open()))
+    assert len(rows) == 2 * 4 * config["seeds"]  # two agents
+    assert all(np.isfinite(float(r["eval_return"])) for r in rows)
+    for agent in ("hrl", "flat"):
+        assert len(summary[agent]["via1_dist_m"]) == config["seeds"]
+        assert (full / "checkpoints" / agent / "4").is_dir()
+    assert summary["environment"]["jax"] == jax.__version__
+
+
+def test_checkpoints_keep_the_newest_and_the_best_by_greedy_return(full):
+    train_cfg = json.loads((full / "config.json").read_text())["train"]
+    rows = [r for r in csv.DictReader((full / "metrics.csv").open()) if r["agent"] == "hrl"]
+    chunk = train_cfg["iterations_per_chunk"]
+    ends = {}  # chunk end -> mean greedy return over seeds at that chunk's last iteration
+    for r in rows:
+        if (int(r["iteration"]) + 1) % chunk == 0:
+            ends.setdefault(int(r["iteration"]) + 1, []).append(float(r["eval_return"]))
+    top = max(np.mean(v) for v in ends.values())
+    step, value = checkpoint.best(full / "checkpoints" / "hrl")
+    # the best one, or one tied with it (the actors first move at the second iteration)
+    assert np.mean(ends[step]) == pytest.approx(top, rel=1e-6)
+    assert value == pytest.approx(top, rel=1e-4)  # the CSV: 6 digits
+    folder = full / "checkpoints" / "hrl"
+    kept = sorted(int(p.name) for p in folder.iterdir() if p.name.isdigit())
+    newest = sorted(ends)[-train_cfg["keep_checkpoints"] :]
+    assert kept == sorted(set(newest) | {step})
+
+
+def test_seeds_differ_and_results_are_finite(full):
+    d1 = np.asarray(json.loads((full / "summary.json").read_text())["hrl"]["via1_dist_m"])
+    assert np.all(np.isfinite(d1)) and d1[0] != d1[1]
+
+
+def test_pretrained_hrl_agent_reproduces_the_demo_before_rl(full):
+    """4000 Adam steps make the option-wise DMPs end near the demo's via-step positions."""
+    data = np.load(full / "trajectories.npz")
+    err = np.linalg.norm(data["hrl_pretrained"][0] - data["demo"], axis=-1)
+    assert err[-1] < 0.02  # the destination is the demo's end
 
 
 def test_sigterm_then_sigkill_mid_resume_then_resume_is_bit_identical(tmp_path, full):

@@ -83,7 +83,7 @@ def test_critic_target_hand_computed_terminal_and_non_terminal():
     y = batch.reward + batch.discount * jnp.min(next_q, axis=0)
     np.testing.assert_allclose(np.asarray(y[1::2]), -2.0)
     want = float(jnp.mean(jnp.sum((q - y[None]) ** 2, axis=0)))
-    _, metrics = learner.update(state, batch, jax.random.PRNGKey(0))
+    _, metrics = jax.jit(learner.update)(state, batch, jax.random.PRNGKey(0))  # eager: 20 s
     np.testing.assert_allclose(float(metrics["critic_loss"]), want, rtol=1e-5)
 
 

@@ -1,7 +1,5 @@
-"""The via-point experiment end to end with a tiny budget, configs and checkpoints."""
-
-import csv
-import json
+"""Checkpoints, config overrides, progress and time limits of the training loop (the via-point
+run end to end through the CLI is tests/test_resume.py's)."""
 
 import jax
 import numpy as np
@@ -10,70 +8,6 @@ import pytest
 from hdmpjax.overrides import ConfigError, apply_overrides, valid_keys
 from hdmpjax.training import checkpoint, runner
 from hdmpjax.training.viapoint import ViaPointConfig
-
-TINY = [
-    "seeds=2",
-    "pretrain_iters=4000",
-    "goal_copies=2",
-    "train.num_envs=4",
-    "train.iterations=4",
-    "train.iterations_per_chunk=2",
-    "train.sub_updates=2",
-    "train.meta_updates=2",
-    "train.actor_delay=1",
-    "train.sub_buffer=2000",
-    "train.meta_buffer=200",
-]
-
-
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    cfg = apply_overrides(ViaPointConfig(), TINY)
-    out = tmp_path_factory.mktemp("run")
-    return cfg, out, runner.run_viapoint(cfg, out)
-
-
-def test_run_directory_holds_config_metrics_checkpoints_and_summary(tiny_run):
-    cfg, out, summary = tiny_run
-    assert json.loads((out / "config.json").read_text())["train"]["iterations"] == 4
-    rows = list(csv.DictReader((out / "metrics.csv").open()))
-    assert len(rows) == 2 * cfg.train.iterations * cfg.seeds  # two agents
-    assert all(np.isfinite(float(r["eval_return"])) for r in rows)
-    for agent in ("hrl", "flat"):
-        assert len(summary[agent]["via1_dist_m"]) == cfg.seeds
-        assert (out / "checkpoints" / agent / str(cfg.train.iterations)).is_dir()
-    assert summary["environment"]["jax"] == jax.__version__
-
-
-def test_checkpoints_keep_the_newest_and_the_best_by_greedy_return(tiny_run):
-    cfg, out, _ = tiny_run
-    rows = [r for r in csv.DictReader((out / "metrics.csv").open()) if r["agent"] == "hrl"]
-    chunk = cfg.train.iterations_per_chunk
-    ends = {}  # chunk end -> mean greedy return over seeds at that chunk's last iteration
-    for r in rows:
-        if (int(r["iteration"]) + 1) % chunk == 0:
-            ends.setdefault(int(r["iteration"]) + 1, []).append(float(r["eval_return"]))
-    best_step = max(ends, key=lambda k: np.mean(ends[k]))
-    step, value = checkpoint.best(out / "checkpoints" / "hrl")
-    assert step == best_step
-    assert value == pytest.approx(np.mean(ends[best_step]), rel=1e-4)  # the CSV: 6 digits
-    kept = sorted(int(p.name) for p in (out / "checkpoints" / "hrl").iterdir() if p.name.isdigit())
-    newest = sorted(ends)[-cfg.train.keep_checkpoints :]
-    assert kept == sorted(set(newest) | {best_step})
-
-
-def test_seeds_differ_and_results_are_finite(tiny_run):
-    _, _, summary = tiny_run
-    d1 = np.asarray(summary["hrl"]["via1_dist_m"])
-    assert np.all(np.isfinite(d1)) and d1[0] != d1[1]
-
-
-def test_pretrained_hrl_agent_reproduces_the_demo_before_rl(tiny_run):
-    """4000 Adam steps make the option-wise DMPs end near the demo's via-step positions."""
-    _, out, _ = tiny_run
-    data = np.load(out / "trajectories.npz")
-    err = np.linalg.norm(data["hrl_pretrained"][0] - data["demo"], axis=-1)
-    assert err[-1] < 0.02  # the destination is the demo's end
 
 
 def test_checkpoint_round_trip(tmp_path):
