@@ -182,11 +182,13 @@ def parse_variant(text: str) -> tuple[dict, str, int]:
             disable |= int(DISABLE[value])
         elif name in fields and fields[name] in ("int", int):
             keys[name] = int(value)
+        elif name == "impl":
+            keys[name] = value
         else:
             ints = [k for k, t in fields.items() if t in ("int", int)]
             raise SystemExit(
-                f"variant key {name!r} is not an int SceneConfig key ({ints}), precision or"
-                f" disable={'|'.join(DISABLE)}"
+                f"variant key {name!r} is not an int SceneConfig key ({ints}), impl, precision"
+                f" or disable={'|'.join(DISABLE)}"
             )
     return keys, precision, disable
 
@@ -200,6 +202,15 @@ def make_variant(text: str) -> tuple[UR3PickPlace, dict, str]:
         env.mj_model.opt.disableflags |= disable
         env.mjx_model = mjx.put_model(env.mj_model, impl=env.config.impl)
     return env, keys, precision
+
+
+def buffer_sizes(env: UR3PickPlace, d0: mjx.Data) -> dict:
+    """Contact slots and constraint rows per episode that a step carries: MJX-JAX's from its
+    data's shapes, MJX-Warp's fixed buffers from the env's config."""
+    if env.config.impl == "warp":
+        return {"ncon_slots": env.config.warp_nconmax, "nefc": env.config.warp_njmax}
+    return {"ncon_slots": int(d0._impl.contact.dist.shape[-1]),
+            "nefc": int(d0._impl.efc_J.shape[-2])}  # fmt: skip
 
 
 def bench_c(env: UR3PickPlace, batch: int, nstep: int, threads: int, repeats: int) -> dict:
@@ -221,6 +232,26 @@ def bench_c(env: UR3PickPlace, batch: int, nstep: int, threads: int, repeats: in
         best = min(best, time.perf_counter() - t0)
     return {"batch": batch, "nstep": nstep, "threads": threads, "run_s": best,
             "physics_steps_per_s": batch * nstep / best}  # fmt: skip
+
+
+def bench_variant(variant: tuple, text: str, args: argparse.Namespace, result: dict) -> None:
+    """The check, physics and env rows of one ``--variant`` (``make_variant``'s output) at each
+    batch, appended to ``result`` and written after each batch."""
+    env, keys, precision = variant
+    d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
+    sizes = {"variant": text, **keys, "precision": precision, **buffer_sizes(env, d0)}
+    with jax.default_matmul_precision(precision):
+        if args.check:
+            result["check"].append({**sizes, **check_playback(env)})
+            print("check", result["check"][-1], flush=True)
+        for b in args.batches:
+            rate = bench_physics(env, d0, b, args.nstep, args.repeats)
+            result["physics"].append({**sizes, **rate})
+            print("physics", result["physics"][-1], flush=True)
+            if not args.skip_env:
+                result["env"].append({**sizes, **bench_env(env, b, args.nctrl, args.repeats)})
+                print("env", result["env"][-1], flush=True)
+            _write(args.out, result)
 
 
 def main() -> None:
@@ -259,32 +290,24 @@ def main() -> None:
                   "ls_iterations": env.mj_model.opt.ls_iterations,
                   "n_substeps": env.n_substeps},
         "args": vars(args), "physics": [], "env": [], "c_rollout": [], "check": [], "profile": [],
+        "errors": [],
     }  # fmt: skip
     for threads in sorted({1, args.threads}):  # the baseline first: it must not be timed out
         result["c_rollout"].append(bench_c(env, args.c_batch, args.nstep, threads, args.repeats))
         print("c_rollout", result["c_rollout"][-1], flush=True)
     variants = args.variant or [f"max_contact_points={c}" for c in args.max_contact_points]
     for text in variants:
-        env, keys, precision = make_variant(text)
-        d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
-        sizes = {"variant": text, **keys, "precision": precision,
-                 "ncon_slots": int(d0._impl.contact.dist.shape[-1]),
-                 "nefc": int(d0._impl.efc_J.shape[-2])}  # fmt: skip
-        with jax.default_matmul_precision(precision):
-            if args.check:
-                result["check"].append({**sizes, **check_playback(env)})
-                print("check", result["check"][-1], flush=True)
-            for b in args.batches:
-                rate = bench_physics(env, d0, b, args.nstep, args.repeats)
-                result["physics"].append({**sizes, **rate})
-                print("physics", result["physics"][-1], flush=True)
-                if not args.skip_env:
-                    result["env"].append({**sizes, **bench_env(env, b, args.nctrl, args.repeats)})
-                    print("env", result["env"][-1], flush=True)
-                _write(args.out, result)
+        try:  # one variant that cannot run here (MJX-Warp without a CUDA GPU) ends only itself
+            bench_variant(make_variant(text), text, args, result)
+        except (RuntimeError, ValueError, NotImplementedError) as err:
+            result["errors"].append({"variant": text, "error": f"{type(err).__name__}: {err}"})
+            print("error", result["errors"][-1], flush=True)
+            _write(args.out, result)
     if not args.profile:
         return
     env, _, precision = make_variant(variants[0])  # the profile last: its rows are the slowest
+    if env.config.impl != "jax":
+        raise SystemExit("--profile times MJX-JAX's stages: its first --variant must use impl=jax")
     d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
     with jax.default_matmul_precision(precision):
         for b in args.profile:

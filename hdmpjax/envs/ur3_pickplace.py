@@ -47,6 +47,7 @@ def scene_path(name: str = "pickplace.xml") -> Path:
 
 MJCF_PATH = scene_path()
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+IMPLS = ("jax", "warp")
 GRIPPER_STROKE = 0.0425
 """Finger travel [m] at e = 1 (ctrlrange of the ``gripper`` actuator)."""
 
@@ -79,6 +80,13 @@ class SceneConfig:
     upright_cos: float = 0.985
     """cos(tilt) above which the object counts as upright (≈ 10°)."""
     impl: str = "jax"
+    """MJX backend: ``"jax"`` (XLA, any device) or ``"warp"`` (MJX-Warp: CUDA GPUs only, needs
+    ``pip install "mujoco-mjx[warp]"``; float32, its contact and constraint buffers fixed by
+    ``warp_nconmax`` / ``warp_njmax``)."""
+    warp_nconmax: int = 32
+    """MJX-Warp only: contact slots per episode (MuJoCo Warp's ``naconmax`` per world)."""
+    warp_njmax: int = 160
+    """MJX-Warp only: constraint rows per episode (9 equality rows + 4 per pyramidal contact)."""
     xml_path: str = ""
     """The scene's MJCF file; '': the packaged ``mjcf/pickplace.xml`` (``scene_path``)."""
     max_contact_points: int = -1
@@ -174,7 +182,9 @@ class UR3PickPlace:
             ls_iterations=c.ls_iterations,
         )
         self.mj_model = m
-        self.mjx_model = mjx.put_model(m, impl=self.config.impl)
+        if c.impl not in IMPLS:
+            raise ValueError(f"env.impl must be one of {IMPLS}, got {c.impl!r}")
+        self.mjx_model = mjx.put_model(m, impl=c.impl)
         self.n_substeps = int(round(self.config.ctrl_dt / m.opt.timestep))
         if abs(self.n_substeps * m.opt.timestep - self.config.ctrl_dt) > 1e-9:
             raise ValueError(f"ctrl_dt {self.config.ctrl_dt} is not a multiple of {m.opt.timestep}")
@@ -195,6 +205,15 @@ class UR3PickPlace:
         self.home_ctrl = jnp.asarray(m.key_ctrl[home])
         self.home_q = self.home_qpos[self.arm_qadr]
         self.finger_qadr = int(m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "finger_left")])
+
+    def _make_data(self) -> mjx.Data:
+        """Zeroed MJX data of the backend (MJX-Warp sizes its buffers from the MjModel)."""
+        c = self.config
+        if c.impl == "warp":
+            return mjx.make_data(
+                self.mj_model, impl="warp", naconmax=c.warp_nconmax, njmax=c.warp_njmax
+            )
+        return mjx.make_data(self.mjx_model)
 
     # ------------------------------------------------------------------ control
     def joint_targets(self, q_ref: Array, action: Array) -> kinematics.IKResult:
@@ -218,7 +237,7 @@ class UR3PickPlace:
         obj = object_start(self.config, key)
         qpos = self.home_qpos.at[self.object_qadr : self.object_qadr + 3].set(obj)
         with _mjx_rank_rules():
-            data = mjx.make_data(self.mjx_model).replace(qpos=qpos, ctrl=self.home_ctrl)
+            data = self._make_data().replace(qpos=qpos, ctrl=self.home_ctrl)
             data = mjx.forward(self.mjx_model, data)
         pos, quat = kinematics.fk(self.home_q)
         action = make_action(pos, quat, 0.0)
