@@ -50,9 +50,13 @@ def bench_physics(env: UR3PickPlace, d0: mjx.Data, batch: int, nstep: int, repea
     """Held-control mjx.step throughput for one batch size, every env starting at ``d0``.
 
     ``d0`` is broadcast rather than reset per env (a vmapped reset is one more ~25 s GPU compile
-    per batch size); the C baseline also starts every env from the same state."""
+    per batch size; MJX-Warp's data is batched by its reset, which keeps per-model buffers
+    unbatched); the C baseline also starts every env from the same state."""
     m = env.mjx_model
-    data = _batched(d0, batch)
+    if env.config.impl == "warp":  # MJX-Warp leaves some data unbatched: batch its own reset
+        data = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch)).data
+    else:
+        data = _batched(d0, batch)
 
     def run(d):
         def body(d, _):
