@@ -1,0 +1,44 @@
+"""The MJX-Warp backend (``env.impl="warp"``) against MJX-JAX on the same controls.
+
+MuJoCo Warp runs on the CPU too (its kernels compiled by Warp's clang), so this checks the
+backend the GPU runs measure: the same case-1 reach and grasp approach tracked to the same
+sub-millimetre error, the two backends' joint states within a tolerance of float32 physics.
+Skipped without ``warp-lang`` (``pip install -e ".[warp]"``) and marked slow (``make test-all``):
+~4 min on 2 cores with a cold Warp kernel cache, most of it the two backends' compiles."""
+
+import jax
+import numpy as np
+import pytest
+
+from hdmpjax.demo import ur3_demos
+from hdmpjax.envs import SceneConfig, UR3PickPlace
+
+pytest.importorskip("warp", reason="MJX-Warp needs warp-lang: pip install -e '.[warp]'")
+
+STEPS = 40
+"""Control steps of the case-1 demo (0.32 s: the arm accelerating from home)."""
+
+
+def _run(impl: str) -> dict:
+    env = UR3PickPlace(SceneConfig(impl=impl, max_contact_points=16))
+    demo = ur3_demos.pick_and_place()
+    acts = np.concatenate([demo.position, demo.orientation, demo.gripper[:, None]], axis=1)
+    acts = np.asarray(acts[:STEPS, None], np.float32)  # (T, 1, 8): a batch of one episode
+
+    @jax.jit
+    def rollout(keys, acts):
+        state = jax.vmap(env.reset)(keys)
+        state, metrics = jax.lax.scan(lambda s, a: (jax.vmap(env.step)(s, a),) * 2, state, acts)
+        return state.data.qpos, metrics.metrics
+
+    qpos, metrics = jax.device_get(rollout(jax.random.split(jax.random.PRNGKey(0), 1), acts))
+    return {"qpos": qpos[0], "tcp_err": metrics["tcp_err"][:, 0], "bad": metrics["nonfinite"]}
+
+
+@pytest.mark.slow
+def test_warp_tracks_the_demo_as_mjx_jax_does():
+    jax_run, warp_run = _run("jax"), _run("warp")
+    assert warp_run["bad"].max() == 0.0
+    assert warp_run["tcp_err"].max() < 1e-3, warp_run["tcp_err"].max()
+    np.testing.assert_allclose(warp_run["tcp_err"], jax_run["tcp_err"], atol=2e-4)
+    np.testing.assert_allclose(warp_run["qpos"], jax_run["qpos"], atol=1e-3)
