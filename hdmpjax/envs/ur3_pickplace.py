@@ -167,6 +167,17 @@ def load_model(
     return spec.compile()
 
 
+def _quiet_iteration_limit(model: mjx.Model) -> mjx.Model:
+    """MJX-Warp prints a warning each step whose solver stops at ``<option iterations>``; the
+    MJCF's 5 are a chosen bound (MJX-JAX and C MuJoCo stop there silently), so that one is
+    dropped. Buffer overflows (contacts, constraint rows) still warn."""
+    from mujoco.mjx.third_party.mujoco_warp import OverflowType
+
+    opt = model.opt
+    warn = int(opt._impl.warn_overflow) & ~int(OverflowType.ITERATIONS)
+    return model.replace(opt=opt.replace(_impl=opt._impl.replace(warn_overflow=warn)))
+
+
 class UR3PickPlace:
     """UR3 + parallel gripper + cylinder + shelf (mjcf/pickplace.xml) driven by end-effector
     references."""
@@ -185,6 +196,8 @@ class UR3PickPlace:
         if c.impl not in IMPLS:
             raise ValueError(f"env.impl must be one of {IMPLS}, got {c.impl!r}")
         self.mjx_model = mjx.put_model(m, impl=c.impl)
+        if c.impl == "warp":
+            self.mjx_model = _quiet_iteration_limit(self.mjx_model)
         self.n_substeps = int(round(self.config.ctrl_dt / m.opt.timestep))
         if abs(self.n_substeps * m.opt.timestep - self.config.ctrl_dt) > 1e-9:
             raise ValueError(f"ctrl_dt {self.config.ctrl_dt} is not a multiple of {m.opt.timestep}")
