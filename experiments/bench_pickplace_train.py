@@ -11,7 +11,8 @@ physics, networks and updates are read from differences. Device memory is the pe
 allocator reports (GPU only). Pre-training is cut to 200 steps: it does not change the cost
 of an iteration (every array has a fixed shape).
 
-``python experiments/bench_pickplace_train.py --out runs/bench_pp.json --batches 1280 4096``.
+``python experiments/bench_pickplace_train.py --out runs/bench_pp.json --batches 1280 4096``;
+``--set KEY=VALUE`` changes the experiment's config first (``--set env.impl=warp``: MJX-Warp).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import numpy as np
 from bench_train import time_chunk  # experiments/bench_train.py: compile apart, best of repeats
 
 from hdmpjax.envs import UR3PickPlace
+from hdmpjax.overrides import apply_overrides
 from hdmpjax.training.pickplace import (
     PickPlaceConfig,
     demonstration,
@@ -63,9 +65,12 @@ def peak_memory_bytes() -> int | None:
     return stats.get("peak_bytes_in_use")
 
 
-def bench_iteration(num_envs: int, variant: str, repeats: int = 2) -> dict:
-    """One row: compile, seconds per iteration and the rates for ``num_envs`` under ``variant``."""
-    cfg = config(num_envs, variant)
+def bench_iteration(
+    num_envs: int, variant: str, repeats: int = 2, base: PickPlaceConfig | None = None
+) -> dict:
+    """One row: compile, seconds per iteration and the rates for ``num_envs`` under ``variant``
+    (of ``base``, the defaults if None)."""
+    cfg = config(num_envs, variant, base)
     _, init, chunk, _, _ = make_pickplace(cfg, demonstration(cfg))
     states, _, _ = jax.block_until_ready(init(jax.random.split(jax.random.PRNGKey(0), 1)))
     first, best, metrics = time_chunk(chunk, states, repeats)
@@ -76,6 +81,7 @@ def bench_iteration(num_envs: int, variant: str, repeats: int = 2) -> dict:
     row = {
         "what": f"pickplace training iteration, {variant}",
         "variant": variant,
+        "impl": cfg.env.impl,
         "num_envs": num_envs,
         "episode_steps": steps,
         "compile_s": first - best,
@@ -97,12 +103,14 @@ def main() -> None:
     p.add_argument("--batches", type=int, nargs="+", default=[1280, 4096])
     p.add_argument("--variants", nargs="+", default=["full"], choices=VARIANTS)
     p.add_argument("--repeats", type=int, default=2)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = p.parse_args()
+    base = apply_overrides(PickPlaceConfig(), args.set)
     dev = jax.devices()[0]
-    result = {"device_kind": dev.device_kind, "jax": jax.__version__, "rows": []}
+    result = {"device_kind": dev.device_kind, "jax": jax.__version__, "set": args.set, "rows": []}
     for b in args.batches:
         for variant in args.variants:
-            result["rows"].append(bench_iteration(b, variant, args.repeats))
+            result["rows"].append(bench_iteration(b, variant, args.repeats, base))
             with open(args.out, "w") as f:
                 json.dump(result, f, indent=1)
 

@@ -89,7 +89,7 @@ run_part() {
       --check --variant impl=warp max_contact_points=16 > "$OUT/warp.log" 2>&1 ;;
     pptrain) timeout ${PPTRAIN_LIMIT:-330} python3 experiments/bench_pickplace_train.py \
       --out "$OUT/bench_pptrain_gpu.json" --batches ${PPTRAIN_BATCHES:-1280 4096} \
-      --variants ${PPTRAIN_VARIANTS:-full} > "$OUT/pptrain.log" 2>&1 ;;
+      --variants ${PPTRAIN_VARIANTS:-full} ${PPTRAIN_ARGS:-} > "$OUT/pptrain.log" 2>&1 ;;
     trainbench) timeout ${TRAINBENCH_LIMIT:-400} python3 experiments/benchmark.py \
       --out "$OUT/bench_train_gpu.json" --skip-dmp --train-batches ${TRAINBENCH_BATCHES:-64 256 1024} \
       > "$OUT/trainbench.log" 2>&1 ;;
