@@ -80,9 +80,10 @@ class SceneConfig:
     upright_cos: float = 0.985
     """cos(tilt) above which the object counts as upright (≈ 10°)."""
     impl: str = "jax"
-    """MJX backend: ``"jax"`` (XLA, any device) or ``"warp"`` (MJX-Warp: CUDA GPUs only, needs
-    ``pip install "mujoco-mjx[warp]"``; float32, its contact and constraint buffers fixed by
-    ``warp_nconmax`` / ``warp_njmax``)."""
+    """MJX backend: ``"jax"`` (XLA, any device) or ``"warp"`` (MuJoCo Warp through MJX: CUDA
+    GPUs, or the CPU through Warp's own clang; needs ``pip install -e ".[warp]"``; float32, its
+    contact and constraint buffers fixed by ``warp_nconmax`` / ``warp_njmax``;
+    docs/PHYSICS.md)."""
     warp_nconmax: int = 32
     """MJX-Warp only: contact slots per episode (MuJoCo Warp's ``naconmax`` per world)."""
     warp_njmax: int = 160
@@ -195,6 +196,8 @@ class UR3PickPlace:
         self.mj_model = m
         if c.impl not in IMPLS:
             raise ValueError(f"env.impl must be one of {IMPLS}, got {c.impl!r}")
+        if c.impl == "warp" and min(c.warp_nconmax, c.warp_njmax) < 1:
+            raise ValueError(f"env.warp_nconmax and env.warp_njmax must be >= 1: {c}")
         self.mjx_model = mjx.put_model(m, impl=c.impl)
         if c.impl == "warp":
             self.mjx_model = _quiet_iteration_limit(self.mjx_model)
