@@ -197,7 +197,9 @@ class UR3PickPlace:
         if c.impl not in IMPLS:
             raise ValueError(f"env.impl must be one of {IMPLS}, got {c.impl!r}")
         if c.impl == "warp" and min(c.warp_nconmax, c.warp_njmax) < 1:
-            raise ValueError(f"env.warp_nconmax and env.warp_njmax must be >= 1: {c}")
+            raise ValueError(
+                f"env.warp_nconmax / env.warp_njmax must be >= 1: {c.warp_nconmax} / {c.warp_njmax}"
+            )
         self.mjx_model = mjx.put_model(m, impl=c.impl)
         if c.impl == "warp":
             self.mjx_model = _quiet_iteration_limit(self.mjx_model)
