@@ -158,6 +158,8 @@ def test_pair_cap_and_solver_iterations_reach_the_model():
         UR3PickPlace(SceneConfig(solver_iterations=-1))
     with pytest.raises(ValueError, match=r"env.impl must be one of \('jax', 'warp'\)"):
         UR3PickPlace(SceneConfig(impl="cuda"))
+    with pytest.raises(ValueError, match="env.warp_nconmax / env.warp_njmax must be >= 1: 32 / 0"):
+        UR3PickPlace(SceneConfig(impl="warp", warp_njmax=0))
 
 
 @pytest.mark.mjx
