@@ -4,10 +4,10 @@
 # checkpoints left out, since the device tool returns at most 8 files).
 #   parts: physics dmp improve generalize pickplace pickplace_case2 pickplace_pibb pickplace_cmaes
 #          pickplace_shortcut trainbench levers pptrain warp (MJX-Warp beside MJX-JAX: needs .warp/)
-# MJX-Warp (part warp, or PPTRAIN_ARGS="--set env.impl=warp"): after experiments/pack_warp.sh, three
-# calls back to back on one warm machine (each within its 30 s idle release), each carrying only
-# what the last left: [.whl, .warp/part-aa, .warp/SHA256SUMS] (command `true`), then
-# [.warp/part-ab, .warp/part-ac] (`true`), then [.warp/part-ad] with the real command.
+# MJX-Warp (part warp, or PPTRAIN_ARGS="--set env.impl=warp"): after experiments/pack_warp.sh, two
+# calls back to back on one warm machine (the second within the first's 30 s idle release): the
+# first carries [.whl, .warp/part-aa, .warp/SHA256SUMS] and runs any part without Warp, the
+# second carries [.warp/part-ab, .warp/part-ac] and runs the Warp parts.
 # Budgets: PP_SET / PP_TIME (pickplace), IMPROVE_SET / IMPROVE_TIME, GEN_SET / GEN_TIME,
 # TRAINBENCH_* and PHYS_* override the defaults below.
 set -u
