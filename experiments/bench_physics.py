@@ -38,7 +38,7 @@ from mujoco import rollout as mj_rollout
 
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs import UR3PickPlace
-from hdmpjax.envs.ur3_pickplace import SceneConfig
+from hdmpjax.envs.ur3_pickplace import SceneConfig, for_batch
 
 
 def _batched(d: mjx.Data, batch: int) -> mjx.Data:
@@ -63,12 +63,29 @@ def bench_physics(env: UR3PickPlace, d0: mjx.Data, batch: int, nstep: int, repea
             with jax.numpy_rank_promotion("allow"):
                 return jax.vmap(mjx.step, (None, 0))(m, d), None
 
-        return jax.lax.scan(body, d, length=nstep)[0].qpos
+        d = jax.lax.scan(body, d, length=nstep)[0]
+        return d.qpos, contacts(d)
 
     t_c, t_r = timed(run, data, repeats=repeats)
     return {"batch": batch, "nstep": nstep, "compile_s": t_c, "run_s": t_r,
             "physics_steps_per_s": batch * nstep / t_r,
-            "realtime_factor": batch * nstep * env.mj_model.opt.timestep / t_r}  # fmt: skip
+            "realtime_factor": batch * nstep * env.mj_model.opt.timestep / t_r,
+            **contact_use(env, run(data)[1])}  # fmt: skip
+
+
+def contacts(d: mjx.Data) -> jax.Array:
+    """MJX-Warp's contact count over the whole batch at the last step (-1 for MJX-JAX, whose
+    contact slots are per episode)."""
+    return jnp.max(getattr(d._impl, "nacon", jnp.full((1,), -1, jnp.int32)))
+
+
+def contact_use(env: UR3PickPlace, nacon: jax.Array) -> dict:
+    """The batch's contacts against MJX-Warp's shared buffer: a row whose contacts reach the
+    buffer dropped some, and its physics is not the scene's."""
+    if env.config.impl != "warp":
+        return {}
+    nacon, slots = int(jax.device_get(nacon)), env.config.warp_nconmax * env.config.warp_worlds
+    return {"contacts": nacon, "naconmax": slots, "contact_overflow": nacon >= slots}
 
 
 def bench_env(env: UR3PickPlace, batch: int, nctrl: int, repeats: int) -> dict:
@@ -80,14 +97,15 @@ def bench_env(env: UR3PickPlace, batch: int, nctrl: int, repeats: int) -> dict:
 
     def run(s, a):
         s = jax.lax.scan(lambda s, a: (jax.vmap(env.step)(s, a), None), s, a)[0]
-        return s.metrics["tcp_err"], s.metrics["nonfinite"]
+        return s.metrics["tcp_err"], s.metrics["nonfinite"], contacts(s.data)
 
     t_c, t_r = timed(run, state, acts, repeats=repeats)
-    err, bad = jax.device_get(run(state, acts))
+    err, bad, nacon = jax.device_get(run(state, acts))
     return {"batch": batch, "nctrl": nctrl, "compile_s": t_c, "run_s": t_r,
             "control_steps_per_s": batch * nctrl / t_r,
             "physics_steps_per_s": batch * nctrl * env.n_substeps / t_r,
-            "final_tcp_err_max_m": float(np.max(err)), "nonfinite": float(np.max(bad))}  # fmt: skip
+            "final_tcp_err_max_m": float(np.max(err)), "nonfinite": float(np.max(bad)),
+            **contact_use(env, nacon)}  # fmt: skip
 
 
 def check_playback(env: UR3PickPlace) -> dict:
@@ -197,11 +215,11 @@ def parse_variant(text: str) -> tuple[dict, str, int]:
     return keys, precision, disable
 
 
-def make_variant(text: str) -> tuple[UR3PickPlace, dict, str]:
-    """The env of a ``--variant`` (its disable flags applied), its SceneConfig keys and its
-    matmul precision."""
+def make_variant(text: str, batch: int = 1) -> tuple[UR3PickPlace, dict, str]:
+    """The env of a ``--variant`` (its disable flags applied) for up to ``batch`` episodes at
+    once, its SceneConfig keys and its matmul precision."""
     keys, precision, disable = parse_variant(text)
-    env = UR3PickPlace(SceneConfig(**keys))
+    env = UR3PickPlace(for_batch(SceneConfig(**keys), batch))
     if disable:  # an ablation: the same model without its contacts / constraints
         env.mj_model.opt.disableflags |= disable
         env.mjx_model = mjx.put_model(env.mj_model, impl=env.config.impl)
@@ -212,7 +230,8 @@ def buffer_sizes(env: UR3PickPlace, d0: mjx.Data) -> dict:
     """Contact slots and constraint rows per episode that a step carries: MJX-JAX's from its
     data's shapes, MJX-Warp's fixed buffers from the env's config."""
     if env.config.impl == "warp":
-        return {"ncon_slots": env.config.warp_nconmax, "nefc": env.config.warp_njmax}
+        c = env.config
+        return {"ncon_slots": c.warp_nconmax, "nefc": c.warp_njmax, "warp_worlds": c.warp_worlds}
     return {"ncon_slots": int(d0._impl.contact.dist.shape[-1]),
             "nefc": int(d0._impl.efc_J.shape[-2])}  # fmt: skip
 
@@ -238,17 +257,21 @@ def bench_c(env: UR3PickPlace, batch: int, nstep: int, threads: int, repeats: in
             "physics_steps_per_s": batch * nstep / best}  # fmt: skip
 
 
-def bench_variant(variant: tuple, text: str, args: argparse.Namespace, result: dict) -> None:
-    """The check, physics and env rows of one ``--variant`` (``make_variant``'s output) at each
-    batch, appended to ``result`` and written after each batch."""
-    env, keys, precision = variant
+def bench_variant(text: str, args: argparse.Namespace, result: dict) -> None:
+    """The check, physics and env rows of one ``--variant`` at each batch, appended to
+    ``result`` and written after each batch. MJX-Warp gets an env per batch, its shared
+    contact buffer sized for that batch."""
+    env, keys, precision = make_variant(text, 2)
     d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
-    sizes = {"variant": text, **keys, "precision": precision, **buffer_sizes(env, d0)}
     with jax.default_matmul_precision(precision):
         if args.check:
+            sizes = {"variant": text, **keys, "precision": precision, **buffer_sizes(env, d0)}
             result["check"].append({**sizes, **check_playback(env)})
             print("check", result["check"][-1], flush=True)
         for b in args.batches:
+            if env.config.impl == "warp":
+                env = make_variant(text, b)[0]
+            sizes = {"variant": text, **keys, "precision": precision, **buffer_sizes(env, d0)}
             rate = bench_physics(env, d0, b, args.nstep, args.repeats)
             result["physics"].append({**sizes, **rate})
             print("physics", result["physics"][-1], flush=True)
@@ -302,7 +325,7 @@ def main() -> None:
     variants = args.variant or [f"max_contact_points={c}" for c in args.max_contact_points]
     for text in variants:
         try:  # one variant that cannot run here (MJX-Warp without a CUDA GPU) ends only itself
-            bench_variant(make_variant(text), text, args, result)
+            bench_variant(text, args, result)
         except (RuntimeError, ValueError, NotImplementedError) as err:
             result["errors"].append({"variant": text, "error": f"{type(err).__name__}: {err}"})
             print("error", result["errors"][-1], flush=True)

@@ -90,7 +90,7 @@ run_part() {
       > "$OUT/levers.log" 2>&1 ;;
     warp) timeout ${WARP_LIMIT:-400} python3 experiments/bench_physics.py --out "$OUT/bench_warp_gpu.json" \
       --batches ${WARP_BATCHES:-4096 16384} --nstep 100 --nctrl 25 --repeats 3 --c-batch 1024 --threads 16 \
-      --check --variant impl=warp max_contact_points=16 > "$OUT/warp.log" 2>&1 ;;
+      --check --variant ${WARP_VARIANTS:-impl=warp max_contact_points=16} > "$OUT/warp.log" 2>&1 ;;
     pptrain) timeout ${PPTRAIN_LIMIT:-330} python3 experiments/bench_pickplace_train.py \
       --out "$OUT/bench_pptrain_gpu.json" --batches ${PPTRAIN_BATCHES:-1280 4096} \
       --variants ${PPTRAIN_VARIANTS:-full} ${PPTRAIN_ARGS:-} > "$OUT/pptrain.log" 2>&1 ;;

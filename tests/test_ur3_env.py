@@ -6,6 +6,8 @@ keeps one short vmapped MJX check (compiled once per module); the full-length MJ
 marked slow.
 """
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -158,8 +160,22 @@ def test_pair_cap_and_solver_iterations_reach_the_model():
         UR3PickPlace(SceneConfig(solver_iterations=-1))
     with pytest.raises(ValueError, match=r"env.impl must be one of \('jax', 'warp'\)"):
         UR3PickPlace(SceneConfig(impl="cuda"))
-    with pytest.raises(ValueError, match="env.warp_nconmax / env.warp_njmax must be >= 1: 32 / 0"):
+    with pytest.raises(ValueError, match="env.warp_worlds must be >= 1: 32 / 0 / 1"):
         UR3PickPlace(SceneConfig(impl="warp", warp_njmax=0))
+
+
+def test_mjx_warps_shared_contact_buffer_is_sized_for_the_trainers_batch():
+    """MuJoCo Warp's contact slots are one buffer for the whole batch: the pick-and-place
+    trainer sizes it for every seed's episodes and greedy lane, or its evaluation episodes;
+    MJX-JAX's per-episode buffers are left alone."""
+    from hdmpjax.envs import for_batch
+    from hdmpjax.training.pickplace import PickPlaceConfig, env_config
+
+    warp = dataclasses.replace(PickPlaceConfig().env, impl="warp")
+    cfg = dataclasses.replace(PickPlaceConfig(), env=warp)
+    assert env_config(cfg).warp_worlds == cfg.seeds * (cfg.train.num_envs + 1)
+    assert env_config(PickPlaceConfig()).warp_worlds == 1
+    assert for_batch(SceneConfig(impl="warp", warp_worlds=8), 4).warp_worlds == 8
 
 
 @pytest.mark.mjx

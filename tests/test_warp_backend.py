@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hdmpjax.demo import ur3_demos
-from hdmpjax.envs import SceneConfig, UR3PickPlace
+from hdmpjax.envs import SceneConfig, UR3PickPlace, for_batch
 
 pytest.importorskip("warp", reason="MJX-Warp needs warp-lang: pip install -e '.[warp]'")
 
@@ -42,3 +42,25 @@ def test_warp_tracks_the_demo_as_mjx_jax_does():
     assert warp_run["tcp_err"].max() < 1e-3, warp_run["tcp_err"].max()
     np.testing.assert_allclose(warp_run["tcp_err"], jax_run["tcp_err"], atol=2e-4)
     np.testing.assert_allclose(warp_run["qpos"], jax_run["qpos"], atol=1e-3)
+
+
+@pytest.mark.slow
+def test_warp_contact_buffer_holds_the_whole_batch():
+    """MuJoCo Warp's contact buffer is one array for the batch: ``for_batch`` sizes it, so a
+    batch of 4 resting episodes with 8 slots each keeps every episode's floor contacts (16 in
+    all; with 8 slots for the whole batch, two of the cylinders sink into the floor)."""
+    config = SceneConfig(impl="warp", max_contact_points=16, warp_nconmax=8)
+    env = UR3PickPlace(for_batch(config, 4))
+    hold = np.concatenate([[0.3, -0.2, 0.3], [0.0, 1.0, 0.0, 0.0], [0.0]]).astype(np.float32)
+
+    @jax.jit
+    def rest(keys):
+        state = jax.vmap(env.reset)(keys)
+        step = jax.vmap(env.step, (0, None))
+        state = jax.lax.scan(lambda s, _: (step(s, hold), None), state, None, length=3)[0]
+        return state.data._impl.nacon, state.metrics["object_pos"]
+
+    nacon, object_pos = jax.device_get(rest(jax.random.split(jax.random.PRNGKey(0), 4)))
+    assert int(nacon[0]) < env.config.warp_nconmax * env.config.warp_worlds
+    np.testing.assert_allclose(object_pos[:, 2], object_pos[0, 2], atol=1e-5)
+    assert abs(object_pos[0, 2] - env.config.object_pos[2]) < 1e-3, object_pos[0]

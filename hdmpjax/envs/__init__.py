@@ -5,7 +5,8 @@ from hdmpjax.envs.ur3_pickplace import (
     SceneConfig,
     UR3PickPlace,
     default_config,
+    for_batch,
     make_action,
 )
 
-__all__ = ["EnvState", "SceneConfig", "UR3PickPlace", "default_config", "make_action"]
+__all__ = ["EnvState", "SceneConfig", "UR3PickPlace", "default_config", "for_batch", "make_action"]

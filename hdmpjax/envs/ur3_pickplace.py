@@ -85,7 +85,12 @@ class SceneConfig:
     contact and constraint buffers fixed by ``warp_nconmax`` / ``warp_njmax``;
     docs/PHYSICS.md)."""
     warp_nconmax: int = 32
-    """MJX-Warp only: contact slots per episode (MuJoCo Warp's ``naconmax`` per world)."""
+    """MJX-Warp only: contact slots per episode."""
+    warp_worlds: int = 1
+    """MJX-Warp only: the most episodes stepped in one batch (every ``vmap`` around
+    ``env.step`` multiplied). MuJoCo Warp keeps one contact buffer for the whole batch, of
+    ``naconmax = warp_nconmax * warp_worlds`` slots; a larger batch drops contacts (MuJoCo
+    Warp prints an overflow warning). The trainers set it from their batch (``for_batch``)."""
     warp_njmax: int = 160
     """MJX-Warp only: constraint rows per episode (9 equality rows + 4 per pyramidal contact)."""
     xml_path: str = ""
@@ -107,6 +112,15 @@ class SceneConfig:
 def default_config() -> SceneConfig:
     """A fresh default configuration."""
     return SceneConfig()
+
+
+def for_batch(config: SceneConfig, episodes: int) -> SceneConfig:
+    """``config`` with MJX-Warp's shared contact buffer sized for ``episodes`` stepped at once
+    (never smaller than ``config.warp_worlds``); unchanged for MJX-JAX, whose buffers are per
+    episode."""
+    if config.impl != "warp" or episodes <= config.warp_worlds:
+        return config
+    return dataclasses.replace(config, warp_worlds=int(episodes))
 
 
 @struct.dataclass
@@ -196,9 +210,10 @@ class UR3PickPlace:
         self.mj_model = m
         if c.impl not in IMPLS:
             raise ValueError(f"env.impl must be one of {IMPLS}, got {c.impl!r}")
-        if c.impl == "warp" and min(c.warp_nconmax, c.warp_njmax) < 1:
+        if c.impl == "warp" and min(c.warp_nconmax, c.warp_njmax, c.warp_worlds) < 1:
             raise ValueError(
-                f"env.warp_nconmax / env.warp_njmax must be >= 1: {c.warp_nconmax} / {c.warp_njmax}"
+                "env.warp_nconmax / env.warp_njmax / env.warp_worlds must be >= 1: "
+                f"{c.warp_nconmax} / {c.warp_njmax} / {c.warp_worlds}"
             )
         self.mjx_model = mjx.put_model(m, impl=c.impl)
         if c.impl == "warp":
@@ -225,12 +240,12 @@ class UR3PickPlace:
         self.finger_qadr = int(m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "finger_left")])
 
     def _make_data(self) -> mjx.Data:
-        """Zeroed MJX data of the backend (MJX-Warp sizes its buffers from the MjModel)."""
+        """Zeroed MJX data of the backend (MJX-Warp sizes its buffers from the MjModel; its
+        contact buffer is shared by the batch: ``SceneConfig.warp_worlds``)."""
         c = self.config
         if c.impl == "warp":
-            return mjx.make_data(
-                self.mj_model, impl="warp", naconmax=c.warp_nconmax, njmax=c.warp_njmax
-            )
+            naconmax = c.warp_nconmax * c.warp_worlds
+            return mjx.make_data(self.mj_model, impl="warp", naconmax=naconmax, njmax=c.warp_njmax)
         return mjx.make_data(self.mjx_model)
 
     # ------------------------------------------------------------------ control

@@ -18,7 +18,7 @@ import jax
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
-from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace, for_batch
 from hdmpjax.robot.reach import check_reachable
 from hdmpjax.tasks.reach import ReachTask
 from hdmpjax.tasks.ur3_plant import make_plant
@@ -78,7 +78,8 @@ def run_generalize(cfg: GeneralizeConfig, out: Path, resume: bool = False, demo=
     ``Demonstration`` on the task's clock, or the generated one) on its own key."""
     demo_full = reach_demonstration(cfg) if demo is None else demo
     goals = {f"P{k + 1}": target for k, target in enumerate(cfg.targets)}
-    env = UR3PickPlace(cfg.env)
+    lanes_at_once = len(cfg.targets) * cfg.seeds * (cfg.train.num_envs + 1)
+    env = UR3PickPlace(for_batch(cfg.env, lanes_at_once))  # MJX-Warp's contact buffer
     check_reachable(goals, demo_full.orientation[-1], env.home_q)
     prepare_run_dir(cfg, out, resume)
     demo = np.asarray(demo_full.position)

@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
-from hdmpjax.envs.ur3_pickplace import SceneConfig
+from hdmpjax.envs.ur3_pickplace import SceneConfig, for_batch
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
@@ -182,5 +182,8 @@ def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
 
 
 def env_config(cfg: PickPlaceConfig) -> SceneConfig:
-    """``cfg.env`` with the object where the case (or ``env.object_pos``) puts it."""
-    return dataclasses.replace(cfg.env, object_pos=object_position(cfg))
+    """``cfg.env`` with the object where the case (or ``env.object_pos``) puts it, sized for
+    the most episodes stepped at once: every seed's exploring episodes and greedy lane, or its
+    evaluation episodes (MJX-Warp's shared contact buffer, ``for_batch``)."""
+    episodes = cfg.seeds * max(cfg.train.num_envs + 1, cfg.eval_episodes)
+    return for_batch(dataclasses.replace(cfg.env, object_pos=object_position(cfg)), episodes)

@@ -15,7 +15,7 @@ import jax
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
-from hdmpjax.envs.ur3_pickplace import SceneConfig, UR3PickPlace
+from hdmpjax.envs.ur3_pickplace import SceneConfig, UR3PickPlace, for_batch
 from hdmpjax.geometry import path_length
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchy_config import HierarchyConfig
@@ -86,7 +86,8 @@ def run_reach(cfg: ReachConfig, out: Path, resume: bool = False, demo=None) -> d
         raise ValueError(
             f"task.num_steps={cfg.task.num_steps} but the demo has {demo.shape[0] - 1}"
         )
-    plant = make_plant(demo_full.orientation[0], env=UR3PickPlace(cfg.env)) if cfg.physics else None
+    env = for_batch(cfg.env, cfg.seeds * (cfg.train.num_envs + 1))  # MJX-Warp's contact buffer
+    plant = make_plant(demo_full.orientation[0], env=UR3PickPlace(env)) if cfg.physics else None
     start = time.time()
     _, init, chunk, evaluate = make_run(cfg, demo, True, plant)
     shown = ("goal_dist", "path_length", "eval_return")
