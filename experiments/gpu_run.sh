@@ -7,7 +7,9 @@
 # MJX-Warp (part warp, or PPTRAIN_ARGS="--set env.impl=warp"): after experiments/pack_warp.sh, two
 # calls back to back on one warm machine (the second within the first's 30 s idle release): the
 # first carries [.whl, .warp/part-aa, .warp/SHA256SUMS] and runs any part without Warp, the
-# second carries [.warp/part-ab, .warp/part-ac] and runs the Warp parts.
+# second carries [.warp/part-ab] and runs the Warp parts. A Warp call writes Warp's compiled
+# kernels as $OUT/warp_kernels.tar.xz (when under 16 MB): copied to .warp/ and carried with
+# part-ab, it spares the next machine the first kernel build (~150 s on an H200).
 # Budgets: PP_SET / PP_TIME (pickplace), IMPROVE_SET / IMPROVE_TIME, GEN_SET / GEN_TIME,
 # TRAINBENCH_* and PHYS_* override the defaults below.
 set -u
@@ -17,6 +19,9 @@ python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upg
 if [ -f .warp/SHA256SUMS ] && (cd .warp && sha256sum --quiet -c SHA256SUMS >/dev/null 2>&1); then
   cat .warp/part-* | python3 -c "import sys, tarfile; tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz').extractall('/tmp/site')" || exit 1
   WARP_READY=1
+  # Warp's compiled kernels from an earlier machine (the warp_kernels.tar.xz a Warp call writes
+  # under $OUT, copied to .warp/ and carried): its first kernel build took ~150 s on an H200.
+  [ -f .warp/warp_kernels.tar.xz ] && mkdir -p ~/.cache/warp && tar -C ~/.cache/warp -xJf .warp/warp_kernels.tar.xz
 fi
 export XLA_FLAGS=--xla_gpu_triton_gemm_any=true JAX_DEFAULT_MATMUL_PRECISION=highest PYTHONUNBUFFERED=1
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/gpu.txt"
@@ -104,3 +109,8 @@ for part in "$@"; do
   if [ "${PARALLEL:-0}" = 1 ]; then run_part "$part" & else run_part "$part"; fi
 done
 wait
+if [ -n "${WARP_READY:-}" ] && [ -d ~/.cache/warp ]; then  # the kernel cache, if it can come back
+  echo "warp kernel cache: $(du -sb ~/.cache/warp | cut -f1) bytes" >> "$OUT/gpu.txt"
+  tar -C ~/.cache/warp -cf - . | xz -T0 -6 > "$OUT/warp_kernels.tar.xz"
+  [ "$(stat -c %s "$OUT/warp_kernels.tar.xz")" -le 16000000 ] || rm -f "$OUT/warp_kernels.tar.xz"
+fi

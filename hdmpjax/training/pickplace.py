@@ -139,6 +139,9 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
             "best_checkpoint": evaluate_best(cfg, out, evaluate, metrics_fn, states, final, done)
         }
     kept_iteration = np.asarray(jax.device_get(states.kept.iteration)).tolist()
+    eval_s = time.time() - start - train_s
+    print(f"[hrl] evaluated in {eval_s:.0f} s ({cfg.eval_episodes} episodes per seed and policy)",
+          flush=True)  # fmt: skip
     pre = jax.device_get(pre)
     summary = {
         "environment": environment(),
@@ -158,6 +161,7 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
         "seeds": cfg.seeds,
         **trained,
         "train_wall_s": train_s,
+        "eval_wall_s": eval_s,
         "wall_s": time.time() - start,
         "train_episodes_per_s": trained["iterations"] * cfg.train.num_envs * cfg.seeds / train_s,
     }

@@ -143,13 +143,17 @@ class PickPlaceConfig(HRLConfig):
         actor_delay=2,
         sub_buffer=700_000,
         meta_buffer=1_600,
-        time_limit_s=420.0,
+        time_limit_s=480.0,
     )
-    """128 episodes per iteration and seed (5 seeds: 640 in one batch), 30 iterations, within
-    420 s of pre-training + compile + training on one H100, so the whole run with its
-    evaluation ends within 10 minutes. The meta buffer holds the last 5 iterations' option
-    returns (64 meta episodes x 5 options each): Monte-Carlo returns of older greedy policies
-    go stale. The actors move from iteration 2 (the critics fitted on two iterations' data,
+    """128 episodes per iteration and seed (5 seeds: 640 in one batch), at most 30 iterations,
+    within 480 s of pre-training + compile + training, so that the whole run with its
+    evaluation ends within 10 minutes on one GPU. Measured on an H200 with physics in the loop
+    (docs/BENCHMARKS.md, "Session 32 on the GPU"): pre-training 72 s, chunk compile 80 s, then
+    ~12 s per iteration; 420 s held 20 iterations (path 1.249 m, still falling ~5 mm per
+    iteration) and the evaluation took 93 s (whole run 515 s); 480 s holds 25. The meta
+    buffer holds the last 5 iterations' option returns (64 meta episodes x 5 options each):
+    Monte-Carlo returns of older greedy policies go stale. The actors move from iteration 2
+    (the critics fitted on two iterations' data,
     the kept policy the floor): the goals move a few millimetres per iteration and a longer
     run keeps shortening the path (90 iterations: 1.223 m, CPU), so each iteration counts; 2
     instead of 5 gave +7.8 against +6.3 on 8 seeds and 1.256 m against 1.287 m (CPU without
