@@ -153,9 +153,9 @@ class PickPlaceConfig(HRLConfig):
     iteration) and the evaluation took 93 s (whole run 515 s); 480 s holds 25. The meta
     buffer holds the last 5 iterations' option returns (64 meta episodes x 5 options each):
     Monte-Carlo returns of older greedy policies go stale. The actors move from iteration 2
-    (the critics fitted on two iterations' data,
-    the kept policy the floor): the goals move a few millimetres per iteration and a longer
-    run keeps shortening the path (90 iterations: 1.223 m, CPU), so each iteration counts; 2
+    (the critics fitted on two iterations' data, the kept policy the floor): the goals move a
+    few millimetres per iteration and a longer run keeps shortening the path (90 iterations:
+    1.223 m, CPU), so each iteration counts; 2
     instead of 5 gave +7.8 against +6.3 on 8 seeds and 1.256 m against 1.287 m (CPU without
     physics; docs/BENCHMARKS.md, "every iteration counts"). 32 meta updates per iteration: with
     the old pre-training 64 gained more (+11.2 against +9.2) and placed 14 of 15; from the
