@@ -262,7 +262,10 @@ def bench_variant(text: str, args: argparse.Namespace, result: dict) -> None:
     ``result`` and written after each batch. MJX-Warp gets an env per batch, its shared
     contact buffer sized for that batch."""
     env, keys, precision = make_variant(text, 2)
-    d0 = jax.jit(env.reset)(jax.random.PRNGKey(0)).data
+    t0 = time.perf_counter()  # MJX-Warp builds its CUDA kernels here, at first use (~150 s cold)
+    d0 = jax.block_until_ready(jax.jit(env.reset)(jax.random.PRNGKey(0)).data)
+    result["first_reset"].append({"variant": text, "s": time.perf_counter() - t0})
+    print("first_reset", result["first_reset"][-1], flush=True)
     with jax.default_matmul_precision(precision):
         if args.check:
             sizes = {"variant": text, **keys, "precision": precision, **buffer_sizes(env, d0)}
@@ -317,7 +320,7 @@ def main() -> None:
                   "ls_iterations": env.mj_model.opt.ls_iterations,
                   "n_substeps": env.n_substeps},
         "args": vars(args), "physics": [], "env": [], "c_rollout": [], "check": [], "profile": [],
-        "errors": [],
+        "first_reset": [], "errors": [],
     }  # fmt: skip
     for threads in sorted({1, args.threads}):  # the baseline first: it must not be timed out
         result["c_rollout"].append(bench_c(env, args.c_batch, args.nstep, threads, args.repeats))

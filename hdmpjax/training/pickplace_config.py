@@ -155,9 +155,9 @@ class PickPlaceConfig(HRLConfig):
     Monte-Carlo returns of older greedy policies go stale. The actors move from iteration 2
     (the critics fitted on two iterations' data, the kept policy the floor): the goals move a
     few millimetres per iteration and a longer run keeps shortening the path (90 iterations:
-    1.223 m, CPU), so each iteration counts; 2
-    instead of 5 gave +7.8 against +6.3 on 8 seeds and 1.256 m against 1.287 m (CPU without
-    physics; docs/BENCHMARKS.md, "every iteration counts"). 32 meta updates per iteration: with
+    1.223 m, CPU), so each iteration counts; 2 instead of 5 gave +7.8 against +6.3 on 8 seeds
+    and 1.256 m against 1.287 m (CPU without physics; docs/BENCHMARKS.md, "every iteration
+    counts"). 32 meta updates per iteration: with
     the old pre-training 64 gained more (+11.2 against +9.2) and placed 14 of 15; from the
     accurate pre-training, 64 shortened the paths to 1.17 m and 3 of 5 hit the shelf in the C
     MuJoCo replay, 32 placed all 15 (case 1: kept return -24.0 / -23.5 on two sets of 5 seeds,
