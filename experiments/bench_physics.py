@@ -14,7 +14,7 @@ Timing follows the mjx ``testspeed`` / diffrax habit: compile measured apart fro
 
 Each ``--variant`` is a set of ``SceneConfig`` keys (``max_contact_points=16,solver_iterations=3``)
 plus ``precision=default|high|highest`` (the matmul precision the programs are traced under); the
-levers of issue 19. Usage: ``python experiments/bench_physics.py --out runs/bench_cpu.json
+throughput levers. Usage: ``python experiments/bench_physics.py --out runs/bench_cpu.json
 --batches 1 4 16 64 --variant max_contact_points=16 max_contact_points=16,max_geom_pairs=8``.
 """
 

@@ -47,8 +47,8 @@ IMPROVE_SET=${IMPROVE_SET:-"--set train.num_envs=128 --set train.iterations=60"}
 GEN_TIME=${GEN_TIME:-330}
 GEN_SET=${GEN_SET:-"--set train.num_envs=64 --set train.iterations=40"}
 # pickplace_shortcut: case 1 under the variant that, without physics, learned paths shorter than
-# the demo's that still place the cylinder in C MuJoCo (docs/BENCHMARKS.md, session 8): not eq. 7
-# as written (its speed weight is 100x), reported apart from the pickplace result.
+# the demo's that still place the cylinder in C MuJoCo (docs/BENCHMARKS.md, "The case-1 path"):
+# not eq. 7 as written (its speed weight is 100x), reported apart from the pickplace result.
 SHORTCUT_SET=${SHORTCUT_SET:-"--set dmp.formulation=rotated --set hierarchy.meta_dims=3 --set meta.prior_weight=1 --set task.speed_weight=1.0"}
 pack() {  # pack NAME: the run directory runs/NAME without checkpoints, and its log
   tar czf "$OUT/$1.tar.gz" --exclude=checkpoints "runs/$1" "$OUT/$1.log" 2>/dev/null

@@ -23,7 +23,7 @@ def test_a_saved_config_round_trips_with_its_tuples_and_types():
 
 def test_saved_values_win_over_todays_defaults_and_added_keys_take_their_first_declaration():
     old = saved(PickPlaceConfig())
-    old["sub"]["prior_weight"] = 2.0  # a default that changed since (it was 2 in session 24)
+    old["sub"]["prior_weight"] = 2.0  # a default that changed since (it was 2)
     old["train"]["meta_updates"] = 64
     for key in ("pretrain_lr", "pretrain_lr_end", "pretrain_standardized"):
         del old[key]  # keys added since the run was made

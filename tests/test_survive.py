@@ -1,4 +1,4 @@
-"""Runs survive (issue 20), by fault injection at tiny sizes, without training: refused runs
+"""Runs survive, by fault injection at tiny sizes, without training: refused runs
 write nothing, one owner per run directory, atomic writes, checkpoint checksums, unwritable and
 full ``--out``, ``--resume`` with ``--set``. The signal and resume-after-damage tests that train
 a tiny via-point run are in tests/test_resume.py."""

@@ -102,6 +102,13 @@ class HRLConfig:
             raise ConfigError(f"pretrain_lr_end must be None or in {bound}, got {end!r}")
 
 
+def episodes_at_once(cfg: HRLConfig, lanes: int | None = None) -> int:
+    """Episodes one training iteration steps together: every lane's (``cfg.seeds`` unless
+    given) ``train.num_envs`` exploring episodes and its greedy one (``train.py``'s
+    ``rollouts``); what MJX-Warp's shared contact buffer must hold (``envs.for_batch``)."""
+    return (cfg.seeds if lanes is None else lanes) * (cfg.train.num_envs + 1)
+
+
 def pretrain_settings(cfg: HRLConfig) -> dict:
     """``fit_actor``'s keyword arguments for pre-training under ``cfg`` (after ``num_iters``)."""
     return {

@@ -23,7 +23,7 @@ from hdmpjax.robot.reach import check_reachable
 from hdmpjax.tasks.reach import ReachTask
 from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.training import rundir
-from hdmpjax.training.builder import DMPConfig, make_run
+from hdmpjax.training.builder import DMPConfig, episodes_at_once, make_run
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.reach import ReachConfig, reach_demonstration
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
@@ -78,8 +78,8 @@ def run_generalize(cfg: GeneralizeConfig, out: Path, resume: bool = False, demo=
     ``Demonstration`` on the task's clock, or the generated one) on its own key."""
     demo_full = reach_demonstration(cfg) if demo is None else demo
     goals = {f"P{k + 1}": target for k, target in enumerate(cfg.targets)}
-    lanes_at_once = len(cfg.targets) * cfg.seeds * (cfg.train.num_envs + 1)
-    env = UR3PickPlace(for_batch(cfg.env, lanes_at_once))  # MJX-Warp's contact buffer
+    at_once = episodes_at_once(cfg, len(cfg.targets) * cfg.seeds)  # MJX-Warp's contact buffer
+    env = UR3PickPlace(for_batch(cfg.env, at_once))
     check_reachable(goals, demo_full.orientation[-1], env.home_q)
     prepare_run_dir(cfg, out, resume)
     demo = np.asarray(demo_full.position)

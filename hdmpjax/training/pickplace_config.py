@@ -15,7 +15,7 @@ from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import pose_reference
-from hdmpjax.training.builder import DMPConfig, HRLConfig
+from hdmpjax.training.builder import DMPConfig, HRLConfig, episodes_at_once
 from hdmpjax.training.train import TrainConfig
 
 CASES = {
@@ -148,7 +148,7 @@ class PickPlaceConfig(HRLConfig):
     """128 episodes per iteration and seed (5 seeds: 640 in one batch), at most 30 iterations,
     within 480 s of pre-training + compile + training, so that the whole run with its
     evaluation ends within 10 minutes on one GPU. Measured on an H200 with physics in the loop
-    (docs/BENCHMARKS.md, "Session 32 on the GPU"): pre-training 72 s, chunk compile 80 s, then
+    (docs/BENCHMARKS.md, "the defaults trained on physics"): pre-training 72 s, compile 80 s, then
     ~12 s per iteration; 420 s held 20 iterations (path 1.249 m, still falling ~5 mm per
     iteration) and the evaluation took 93 s (whole run 515 s); 480 s holds 25. The meta
     buffer holds the last 5 iterations' option returns (64 meta episodes x 5 options each):
@@ -189,5 +189,5 @@ def env_config(cfg: PickPlaceConfig) -> SceneConfig:
     """``cfg.env`` with the object where the case (or ``env.object_pos``) puts it, sized for
     the most episodes stepped at once: every seed's exploring episodes and greedy lane, or its
     evaluation episodes (MJX-Warp's shared contact buffer, ``for_batch``)."""
-    episodes = cfg.seeds * max(cfg.train.num_envs + 1, cfg.eval_episodes)
+    episodes = max(episodes_at_once(cfg), cfg.seeds * cfg.eval_episodes)
     return for_batch(dataclasses.replace(cfg.env, object_pos=object_position(cfg)), episodes)

@@ -22,7 +22,7 @@ from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
 from hdmpjax.tasks.ur3_plant import make_plant, pose_reference
 from hdmpjax.training import rundir
-from hdmpjax.training.builder import DMPConfig, HRLConfig, make_run
+from hdmpjax.training.builder import DMPConfig, HRLConfig, episodes_at_once, make_run
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
 from hdmpjax.training.train import TrainConfig
@@ -86,7 +86,7 @@ def run_reach(cfg: ReachConfig, out: Path, resume: bool = False, demo=None) -> d
         raise ValueError(
             f"task.num_steps={cfg.task.num_steps} but the demo has {demo.shape[0] - 1}"
         )
-    env = for_batch(cfg.env, cfg.seeds * (cfg.train.num_envs + 1))  # MJX-Warp's contact buffer
+    env = for_batch(cfg.env, episodes_at_once(cfg))  # MJX-Warp's contact buffer
     plant = make_plant(demo_full.orientation[0], env=UR3PickPlace(env)) if cfg.physics else None
     start = time.time()
     _, init, chunk, evaluate = make_run(cfg, demo, True, plant)
