@@ -166,14 +166,16 @@ def test_pair_cap_and_solver_iterations_reach_the_model():
 
 def test_mjx_warps_shared_contact_buffer_is_sized_for_the_trainers_batch():
     """MuJoCo Warp's contact slots are one buffer for the whole batch: the pick-and-place
-    trainer sizes it for every seed's episodes and greedy lane, or its evaluation episodes;
-    MJX-JAX's per-episode buffers are left alone."""
+    trainer sizes it for every seed's episodes and greedy lane, or its evaluation's (four
+    policies stepped together); MJX-JAX's per-episode buffers are left alone."""
     from hdmpjax.envs import for_batch
     from hdmpjax.training.pickplace import PickPlaceConfig, env_config
 
     warp = dataclasses.replace(PickPlaceConfig().env, impl="warp")
     cfg = dataclasses.replace(PickPlaceConfig(), env=warp)
     assert env_config(cfg).warp_worlds == cfg.seeds * (cfg.train.num_envs + 1)
+    evaluation = dataclasses.replace(cfg, eval_episodes=64)  # 4 x 5 x 64 > 5 x 129
+    assert env_config(evaluation).warp_worlds == 4 * cfg.seeds * 64
     assert env_config(PickPlaceConfig()).warp_worlds == 1
     assert for_batch(SceneConfig(impl="warp", warp_worlds=8), 4).warp_worlds == 8
 

@@ -245,7 +245,9 @@ def make_run(
     ``cfg.task.target`` (a new goal, V-B) or the demo's end. ``goals`` (shape (seeds, D)) gives
     each seed its own goal for those defaults instead, in the same compiled functions (V-B's four
     targets in one batch). ``evaluate`` runs the greedy policy once per key of ``keys`` (shape
-    (seeds, n, 2)); without keys once per seed with its own key.
+    (seeds, n, 2)); without keys once per seed with its own key. Keys of shape (p, seeds, n, 2)
+    with states stacked on a leading axis of p evaluate p policies in one program (their
+    episodes step together, which on a GPU costs about what one policy's do).
     """
     agent, targets = build(cfg, demo, hierarchical, plant)
     target = getattr(cfg.task, "target", None)
@@ -293,17 +295,30 @@ def make_run(
     def greedy(state, key, goal):
         return agent.episode(state.agent, trainer_for(goal)[0], x0, key, 0.0)
 
-    many = jax.jit(
-        lambda states, keys: jax.vmap(jax.vmap(greedy, in_axes=(None, 0, None)))(
-            states, keys, goals
-        )
-    )
+    def over_keys(states, keys):
+        return jax.vmap(jax.vmap(greedy, in_axes=(None, 0, None)))(states, keys, goals)
+
+    many = jax.jit(over_keys)
+    stacked = jax.jit(jax.vmap(over_keys))  # policies on a leading axis, one program
     once = jax.jit(lambda states: jax.vmap(lambda s, g: greedy(s, s.key, g))(states, goals))
 
-    def evaluate(states, keys=None):
-        return once(states) if keys is None else many(states, keys)
+    return Run(agent, init, chunk, GreedyEvaluation(once, many, stacked))
 
-    return Run(agent, init, chunk, evaluate)
+
+class GreedyEvaluation(NamedTuple):
+    """``evaluate(states, keys=None) -> episodes`` of the greedy policy (``make_run``): once
+    per seed with its own key, once per key of ``keys`` (seeds, n, 2), or, for keys
+    (p, seeds, n, 2), ``stacked``: p policies stacked on the states' leading axis, one jitted
+    program whose ``lower`` compiles it ahead of time."""
+
+    once: Callable
+    many: Callable
+    stacked: Callable
+
+    def __call__(self, states, keys=None):
+        if keys is None:
+            return self.once(states)
+        return self.stacked(states, keys) if keys.ndim == 4 else self.many(states, keys)
 
 
 def trainer_reward(cfg: HRLConfig, goal: Array):

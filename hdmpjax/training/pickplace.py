@@ -33,15 +33,14 @@ from hdmpjax.training.pickplace_config import (
     object_position,
 )
 from hdmpjax.training.pickplace_eval import (
-    check_last,
     evaluate_best,
-    evaluate_policy,
-    kept_report,
-    pretrained_states,
+    evaluate_run,
+    evaluation_program,
     replay_learned,
     summary_keys,
 )
 from hdmpjax.training.runner import (
+    Background,
     environment,
     prepare_run_dir,
     train_chunks,
@@ -118,26 +117,26 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
     _, init, chunk, evaluate, metrics_fn = make_pickplace(cfg, demo)
     shown = ("success", "explore_success", "path_ratio", "eval_return")
     log = CSVLog(out / "metrics.csv")
+    keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
+    preparing = Background(evaluation_program, cfg, evaluate, jax.eval_shape(init, keys)[0])
     states, pre, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, resume, shown)
     train_s = time.time() - start
+    program = evaluate
+    try:  # compiled beside training; if that failed, compiled now
+        program = preparing.result()
+    except Exception as error:  # noqa: BLE001 (the run's training is saved; its evaluation goes on)
+        print(f"[hrl] the evaluation's compile beside training failed ({error}); again now")
     trained = trained_iterations(states, cfg.train.actor_delay)
     seed = cfg.seed + 10_000  # every policy below on the same episodes (paired)
-    final, first = evaluate_policy(cfg, evaluate, metrics_fn, states, seed)
-    before, first_before = final, first  # actors that never moved are the pre-trained policy
-    if trained["actor_iterations"]:
-        pre_states = pretrained_states(states)
-        before, first_before = evaluate_policy(cfg, evaluate, metrics_fn, pre_states, seed)
+    moved = bool(trained["actor_iterations"])
+    final, before, kept, states = evaluate_run(cfg, program, metrics_fn, states, seed, moved)
+    (report, first), before = kept, before[0]
     if cfg.policy == "kept":
-        states = check_last(cfg, evaluate, states) if trained["actor_iterations"] else states
-        report, first = kept_report(cfg, evaluate, metrics_fn, states, seed, (final, first),
-                                    (before, first_before))  # fmt: skip
-        beside = {"final_iterate": summary_keys(final)}
+        beside = {"final_iterate": summary_keys(final[0])}
     else:  # the best checkpoint: what the kept policy is, at chunk granularity
-        report = final
         done = trained["iterations"]
-        beside = {
-            "best_checkpoint": evaluate_best(cfg, out, evaluate, metrics_fn, states, final, done)
-        }
+        best = evaluate_best(cfg, out, evaluate, metrics_fn, states, final[0], done)
+        beside = {"best_checkpoint": best}
     kept_iteration = np.asarray(jax.device_get(states.kept.iteration)).tolist()
     eval_s = time.time() - start - train_s
     print(f"[hrl] evaluated in {eval_s:.0f} s ({cfg.eval_episodes} episodes per seed and policy)",

@@ -136,22 +136,25 @@ class PickPlaceConfig(HRLConfig):
     physics; docs/BENCHMARKS.md, "a quadratic meta-critic")."""
     train: TrainConfig = TrainConfig(
         num_envs=128,
-        iterations=30,
+        iterations=40,
         iterations_per_chunk=5,
         sub_updates=64,
         meta_updates=32,
         actor_delay=2,
         sub_buffer=700_000,
         meta_buffer=1_600,
-        time_limit_s=480.0,
+        time_limit_s=510.0,
     )
-    """128 episodes per iteration and seed (5 seeds: 640 in one batch), at most 30 iterations,
-    within 480 s of pre-training + compile + training, so that the whole run with its
+    """128 episodes per iteration and seed (5 seeds: 640 in one batch), at most 40 iterations,
+    within 510 s of pre-training + compile + training, so that the whole run with its
     evaluation ends within 10 minutes on one GPU. Measured on an H200 with physics in the loop
-    (docs/BENCHMARKS.md, "the defaults trained on physics"): pre-training 72 s, compile 80 s, then
-    ~12 s per iteration; 420 s held 20 iterations (path 1.249 m, still falling ~5 mm per
-    iteration) and the evaluation took 93 s (whole run 515 s); 480 s holds 25. The meta
-    buffer holds the last 5 iterations' option returns (64 meta episodes x 5 options each):
+    (docs/BENCHMARKS.md, "the defaults trained on physics"): pre-training 72 s, then the chunk's
+    compile 80 s, ~12 s per iteration, the evaluation 93 s; 420 s held 20 iterations (path
+    1.249 m, still falling ~5 mm per iteration). The chunk and the evaluation are now compiled
+    beside pre-training and training (``runner.Background``) and the evaluation's policies
+    step together, so at those rates 510 s holds 30-35 iterations and the whole run ends near
+    550 s (predicted, to be measured). The meta buffer holds the last 5 iterations' option
+    returns (64 meta episodes x 5 options each):
     Monte-Carlo returns of older greedy policies go stale. The actors move from iteration 2
     (the critics fitted on two iterations' data, the kept policy the floor): the goals move a
     few millimetres per iteration and a longer run keeps shortening the path (90 iterations:
@@ -185,9 +188,17 @@ def demonstration(cfg: PickPlaceConfig) -> np.ndarray:
     return np.asarray(pose_reference(demo.position, demo.orientation, demo.gripper), np.float64)
 
 
+def evaluated_policies(cfg: PickPlaceConfig) -> int:
+    """The policies the run's evaluation steps together (``pickplace_eval.evaluate_run``): the
+    last iterate, the pre-trained policy and, for ``policy="kept"``, the kept policy and the
+    last iterate's check."""
+    return 4 if cfg.policy == "kept" else 2
+
+
 def env_config(cfg: PickPlaceConfig) -> SceneConfig:
     """``cfg.env`` with the object where the case (or ``env.object_pos``) puts it, sized for
-    the most episodes stepped at once: every seed's exploring episodes and greedy lane, or its
-    evaluation episodes (MJX-Warp's shared contact buffer, ``for_batch``)."""
-    episodes = max(episodes_at_once(cfg), cfg.seeds * cfg.eval_episodes)
+    the most episodes stepped at once: every seed's exploring episodes and greedy lane, or the
+    evaluation's (MJX-Warp's shared contact buffer, ``for_batch``)."""
+    evaluated = evaluated_policies(cfg) * cfg.seeds * cfg.eval_episodes
+    episodes = max(episodes_at_once(cfg), evaluated)
     return for_batch(dataclasses.replace(cfg.env, object_pos=object_position(cfg)), episodes)

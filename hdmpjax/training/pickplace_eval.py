@@ -13,17 +13,52 @@ import numpy as np
 
 from hdmpjax.envs.ur3_pickplace import object_start
 from hdmpjax.training import checkpoint
-from hdmpjax.training.pickplace_config import PickPlaceConfig, env_config
+from hdmpjax.training.pickplace_config import PickPlaceConfig, env_config, evaluated_policies
 from hdmpjax.training.train import keep_better, kept_states, with_actors
+
+
+def episode_keys(cfg: PickPlaceConfig, seed: int):
+    """``cfg.eval_episodes`` episode keys per seed, drawn from ``seed``: shape (seeds, n, 2)."""
+    n = cfg.eval_episodes
+    return jax.random.split(jax.random.PRNGKey(seed), cfg.seeds * n).reshape(cfg.seeds, n, -1)
 
 
 def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: int):
     """The greedy policy of every seed on ``cfg.eval_episodes`` new episodes (object start noise
-    drawn from ``seed``): success rate, path length, tracking error and reward terms; and of each
-    seed's first episode the measured and the reference 7-D paths and the object's start."""
-    n = cfg.eval_episodes
-    keys = jax.random.split(jax.random.PRNGKey(seed), cfg.seeds * n).reshape(cfg.seeds, n, -1)
-    episodes = evaluate(states, keys)
+    drawn from ``seed``): ``report_of`` its episodes."""
+    keys = episode_keys(cfg, seed)
+    return report_of(cfg, metrics_fn, evaluate(states, keys), keys)
+
+
+def evaluate_together(evaluate, runs):
+    """``[evaluate(states, keys) for states, keys in runs]`` in one program (``evaluate`` a
+    ``builder.GreedyEvaluation`` or ``evaluation_program``'s): the policies are stacked on a
+    leading axis and their episodes step together."""
+    stack = lambda *leaves: jnp.stack(leaves)  # noqa: E731
+    lean = [_lean(states) for states, _ in runs]
+    episodes = evaluate(jax.tree_util.tree_map(stack, *lean), stack(*(k for _, k in runs)))
+    return [jax.tree_util.tree_map(lambda leaf, i=i: leaf[i], episodes) for i in range(len(runs))]
+
+
+def evaluation_program(cfg: PickPlaceConfig, evaluate, like):
+    """``evaluate_run``'s program compiled ahead of time for states shaped like ``like`` (a
+    ``jax.eval_shape`` of the trained states), to be built beside training
+    (``runner.Background``) so that the evaluation after it runs without a compile."""
+    grow = lambda x: jax.ShapeDtypeStruct((evaluated_policies(cfg), *x.shape), x.dtype)  # noqa: E731
+    states = jax.tree_util.tree_map(grow, _lean(like))
+    keys = grow(jax.eval_shape(lambda: episode_keys(cfg, 0)))
+    return evaluate.stacked.lower(states, keys).compile()
+
+
+def _lean(states):
+    """The greedy episode reads only the agent: the replay buffers stay out of stacked copies."""
+    return states.replace(sub_buffer=None, meta_buffer=None)
+
+
+def report_of(cfg: PickPlaceConfig, metrics_fn, episodes, keys):
+    """Success rate, path length, tracking error and reward terms of greedy ``episodes`` (shape
+    (seeds, n), run from ``keys``); and of each seed's first episode the measured and the
+    reference 7-D paths and the object's start."""
     # HierarchicalAgent.start resets the plant with the second half of the episode key; the
     # starts come without a model (an eager vmap(env.reset) ran MJX forward op by op: minutes)
     plant_keys = jax.vmap(lambda k: jax.random.split(k)[1])(keys[:, 0])
@@ -59,17 +94,41 @@ def evaluate_policy(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: in
     return report, first
 
 
-def kept_report(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: int, final, before):
-    """``evaluate_policy`` of the kept policy; ``final`` or ``before`` (each ``(report, first)``
-    on the same episodes) when every seed kept the last or the pre-trained actors (those of an
-    iteration at most ``train.actor_delay``, before any actor update), saving an evaluation."""
-    kept = np.asarray(jax.device_get(states.kept.iteration)).reshape(-1)
-    done = np.asarray(jax.device_get(states.iteration)).reshape(-1)
-    if np.all(kept == done):
-        return final
-    if np.all(kept <= cfg.train.actor_delay):
-        return before
-    return evaluate_policy(cfg, evaluate, metrics_fn, kept_states(states), seed)
+def evaluate_run(cfg: PickPlaceConfig, evaluate, metrics_fn, states, seed: int, moved: bool):
+    """The trained run's paired evaluation in one program (``evaluate_together``): the last
+    iterate and the pre-trained policy on ``seed``'s episodes and, for ``policy="kept"``, the
+    kept policy on them after ``check_last``'s check of the last iterate (on keys of its own).
+    ``moved``: whether the actors were ever updated (if not, every policy is the pre-trained
+    one and the last iterate is not checked). Returns ``(final, before, kept)``, each a
+    ``report_of`` pair, and ``states`` with the checked kept policy."""
+    keys = episode_keys(cfg, seed)
+    runs = [(states, keys), (pretrained_states(states), keys)]
+    if cfg.policy == "kept":
+        runs += [(kept_states(states), keys), (states, check_keys(cfg))]
+    episodes = evaluate_together(evaluate, runs)
+    final, before = (report_of(cfg, metrics_fn, e, keys) for e in episodes[:2])
+    if cfg.policy != "kept":
+        return final, before, final, states
+    if moved:
+        states = with_last_checked(states, episodes[3])
+    last = states.kept.iteration == states.iteration  # the seeds whose kept policy is the last
+    pick = lambda new, old: jnp.where(last.reshape(-1, *[1] * (new.ndim - 1)), new, old)  # noqa: E731
+    kept = jax.tree_util.tree_map(pick, episodes[0], episodes[2])
+    return final, before, report_of(cfg, metrics_fn, kept, keys), states
+
+
+def check_keys(cfg: PickPlaceConfig):
+    """The keys of ``check_last``'s episodes, apart from every evaluation's."""
+    return episode_keys(cfg, cfg.seed + 30_000)
+
+
+def with_last_checked(states, episodes):
+    """``states`` whose kept policy has the last actors as one more candidate, kept per seed
+    where their mean greedy return over ``episodes`` (theirs, shape (seeds, n)) beats the kept
+    one's (``train.keep_better``)."""
+    returns = jnp.mean(jnp.sum(episodes.extrinsic, axis=-1), axis=-1)
+    kept = jax.vmap(keep_better)(states.kept, states.agent, returns, states.iteration)
+    return states.replace(kept=kept)
 
 
 def check_last(cfg: PickPlaceConfig, evaluate, states):
@@ -78,12 +137,7 @@ def check_last(cfg: PickPlaceConfig, evaluate, states):
     it is measured on ``eval_episodes`` greedy episodes per seed of their own (keys apart from the
     evaluation's) and kept per seed where its mean return beats the kept one. Deterministic in
     ``states``: ``hdmpjax eval`` repeats the choice on the restored checkpoint."""
-    n = cfg.eval_episodes
-    keys = jax.random.split(jax.random.PRNGKey(cfg.seed + 30_000), cfg.seeds * n)
-    episodes = evaluate(states, keys.reshape(cfg.seeds, n, -1))
-    returns = jnp.mean(jnp.sum(episodes.extrinsic, axis=-1), axis=-1)
-    kept = jax.vmap(keep_better)(states.kept, states.agent, returns, states.iteration)
-    return states.replace(kept=kept)
+    return with_last_checked(states, evaluate(states, check_keys(cfg)))
 
 
 def pretrained_states(states):

@@ -85,10 +85,12 @@ def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, sho
         for folder in (directory, pretrained):
             for path in checkpoint.clean_temporary(folder):
                 print(f"[{name}] removed {path}, left by a killed save", flush=True)
+    compiling = None
     if resume and checkpoint.latest_step(pretrained) is not None:
         states, pre_losses, pre_positions = checkpoint.restore(pretrained, like)
         print(f"[{name}] pre-trained state restored from {pretrained}", flush=True)
-    else:
+    else:  # the host compiles the chunk for the state's shapes while the device pre-trains
+        compiling = Background(compiled, chunk, like[0])
         states, pre_losses, pre_positions = jax.block_until_ready(init(keys))
         checkpoint.save(pretrained, 0, (states, pre_losses, pre_positions), keep=1)
         print(f"[{name}] pre-trained and initialised in {time.time() - started:.0f} s", flush=True)
@@ -104,8 +106,14 @@ def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, sho
         print(f"[{name}] already trained ({done} iterations): not compiled again", flush=True)
         return states, pre_losses, pre_positions
     progress = Progress(cfg.train.total_iterations, name)
-    chunk, compile_s = compiled(chunk, states)
-    print(f"[{name}] training chunk compiled in {compile_s:.0f} s", flush=True)
+    if compiling is None:
+        chunk, compile_s = compiled(chunk, states)
+        print(f"[{name}] training chunk compiled in {compile_s:.0f} s", flush=True)
+    else:
+        waited = time.time()
+        chunk, compile_s = compiling.result()
+        print(f"[{name}] training chunk compiled in {compile_s:.0f} s, beside pre-training "
+              f"({time.time() - waited:.0f} s after it)", flush=True)  # fmt: skip
     last_chunk_s = 0.0
     with checkpoint.Checkpoints(directory, keep=cfg.train.keep_checkpoints) as saved:
         while done < cfg.train.total_iterations:
@@ -215,6 +223,29 @@ def compiled(fn, *args):
     if hasattr(fn, "lower"):
         fn = fn.lower(*args).compile()
     return fn, time.time() - t0
+
+
+class Background:
+    """``fn(*args)`` run in a thread from construction; ``result()`` joins it and returns its
+    value or raises its exception. For host work beside a dispatched device program: XLA's
+    compiler releases the GIL, so a compile here overlaps a run (or a compile) there."""
+
+    def __init__(self, fn, *args):
+        self._value, self._error = None, None
+        self._thread = threading.Thread(target=self._run, args=(fn, args), daemon=True)
+        self._thread.start()
+
+    def _run(self, fn, args):
+        try:
+            self._value = fn(*args)
+        except BaseException as error:  # handed to the caller of result()
+            self._error = error
+
+    def result(self):
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._value
 
 
 def over_budget(limit_s: float, elapsed_s: float, next_chunk_s: float) -> bool:
