@@ -16,7 +16,7 @@ from hdmpjax.demo import ur3_demos
 from hdmpjax.tasks.pickplace import PickPlaceTask
 
 
-def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
+def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path, capsys):
     """``hdmpjax train pickplace_case2`` end to end on CPU: its demo grasps the moved object, and
     the pre-trained-then-trained policy's grasp lands near it, not near case 1's object. Without
     physics (the DMP's output is the pose): the MJX pipeline is case 1's test, and this one
@@ -28,6 +28,10 @@ def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path):
     )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["case"] == 2 and summary["nonfinite_episodes"] == 0
+    # the chunk compiled while the device pre-trained, the evaluation while it trained
+    printed = capsys.readouterr().out
+    assert "compiled in" in printed and "beside pre-training" in printed
+    assert "compiled while training" in printed
     replay = summary["replay"]  # the learned reference on physics (C MuJoCo), from case 2's start
     assert replay["seeds"] == 1 and np.isfinite(replay["object_to_target_m_per_seed"]).all()
     traj = np.load(out / "trajectories.npz")

@@ -40,7 +40,6 @@ from hdmpjax.training.pickplace_eval import (
     summary_keys,
 )
 from hdmpjax.training.runner import (
-    Background,
     environment,
     prepare_run_dir,
     train_chunks,
@@ -117,15 +116,19 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
     _, init, chunk, evaluate, metrics_fn = make_pickplace(cfg, demo)
     shown = ("success", "explore_success", "path_ratio", "eval_return")
     log = CSVLog(out / "metrics.csv")
-    keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
-    preparing = Background(evaluation_program, cfg, evaluate, jax.eval_shape(init, keys)[0])
-    states, pre, pre_positions = train_chunks(cfg, out, "hrl", init, chunk, log, resume, shown)
+    prepared = {"program": evaluate}  # compiled while the first chunk runs, or at the first call
+
+    def compile_evaluation(like):
+        try:
+            prepared["program"] = evaluation_program(cfg, evaluate, like)
+        except Exception as error:  # noqa: BLE001 (not the training's concern: compiled later)
+            print(f"[hrl] the evaluation's compile beside training failed ({error})", flush=True)
+
+    states, pre, pre_positions = train_chunks(
+        cfg, out, "hrl", init, chunk, log, resume, shown, compile_evaluation
+    )
     train_s = time.time() - start
-    program = evaluate
-    try:  # compiled beside training; if that failed, compiled now
-        program = preparing.result()
-    except Exception as error:  # noqa: BLE001 (the run's training is saved; its evaluation goes on)
-        print(f"[hrl] the evaluation's compile beside training failed ({error}); again now")
+    program = prepared["program"]
     trained = trained_iterations(states, cfg.train.actor_delay)
     seed = cfg.seed + 10_000  # every policy below on the same episodes (paired)
     moved = bool(trained["actor_iterations"])
@@ -139,8 +142,9 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
         beside = {"best_checkpoint": best}
     kept_iteration = np.asarray(jax.device_get(states.kept.iteration)).tolist()
     eval_s = time.time() - start - train_s
-    print(f"[hrl] evaluated in {eval_s:.0f} s ({cfg.eval_episodes} episodes per seed and policy)",
-          flush=True)  # fmt: skip
+    ahead = ", compiled while training" if program is not evaluate else ""
+    print(f"[hrl] evaluated in {eval_s:.0f} s ({cfg.eval_episodes} episodes per seed and policy"
+          f"{ahead})", flush=True)  # fmt: skip
     pre = jax.device_get(pre)
     summary = {
         "environment": environment(),

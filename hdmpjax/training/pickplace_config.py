@@ -148,14 +148,13 @@ class PickPlaceConfig(HRLConfig):
     """128 episodes per iteration and seed (5 seeds: 640 in one batch), at most 40 iterations,
     within 510 s of pre-training + compile + training, so that the whole run with its
     evaluation ends within 10 minutes on one GPU. Measured on an H200 with physics in the loop
-    (docs/BENCHMARKS.md, "the defaults trained on physics"): pre-training 72 s, then the chunk's
-    compile 80 s, ~12 s per iteration, the evaluation 93 s; 420 s held 20 iterations (path
-    1.249 m, still falling ~5 mm per iteration). The chunk and the evaluation are now compiled
-    beside pre-training and training (``runner.Background``) and the evaluation's policies
-    step together, so at those rates 510 s holds 30-35 iterations and the whole run ends near
-    550 s (predicted, to be measured). The meta buffer holds the last 5 iterations' option
-    returns (64 meta episodes x 5 options each):
-    Monte-Carlo returns of older greedy policies go stale. The actors move from iteration 2
+    (docs/BENCHMARKS.md, "the defaults trained on physics"): ~12-14 s per iteration; 510 s held
+    25 iterations (path 1.231 m, 5.5 % shorter than the demo's, every seed above its
+    pre-trained return, 160/160 placed), the evaluation took 23 s and the whole run 585 s;
+    420 s held 20 (path 1.249 m). The chunk compiles while the device pre-trains and the
+    evaluation while it trains (``runner.train_chunks``). The meta buffer holds the last 5
+    iterations' option returns (64 meta episodes x 5 options each): Monte-Carlo returns of
+    older greedy policies go stale. The actors move from iteration 2
     (the critics fitted on two iterations' data, the kept policy the floor): the goals move a
     few millimetres per iteration and a longer run keeps shortening the path (90 iterations:
     1.223 m, CPU), so each iteration counts; 2 instead of 5 gave +7.8 against +6.3 on 8 seeds

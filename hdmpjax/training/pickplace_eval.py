@@ -41,9 +41,9 @@ def evaluate_together(evaluate, runs):
 
 
 def evaluation_program(cfg: PickPlaceConfig, evaluate, like):
-    """``evaluate_run``'s program compiled ahead of time for states shaped like ``like`` (a
-    ``jax.eval_shape`` of the trained states), to be built beside training
-    (``runner.Background``) so that the evaluation after it runs without a compile."""
+    """``evaluate_run``'s program compiled ahead of time for states shaped like ``like`` (the
+    trained states' shapes and dtypes), while the device trains (``runner.train_chunks``'s
+    ``beside``), so that the evaluation after training runs without a compile."""
     grow = lambda x: jax.ShapeDtypeStruct((evaluated_policies(cfg), *x.shape), x.dtype)  # noqa: E731
     states = jax.tree_util.tree_map(grow, _lean(like))
     keys = grow(jax.eval_shape(lambda: episode_keys(cfg, 0)))

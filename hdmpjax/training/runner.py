@@ -53,10 +53,16 @@ def prepare_run_dir(
     rundir.accept(out, to_dict(cfg), resume, record, added)
 
 
-def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bool, shown):
+def train_chunks(
+    cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bool, shown, beside=None
+):
     """The host loop of one agent: pre-training (its state checkpointed in
     ``checkpoints/<name>_pretrained``), compiled chunks, CSV rows, a checkpoint after every chunk
     ranked by its greedy return (``checkpoint.Checkpoints``: the last N and the best are kept).
+    The chunk compiles while the device pre-trains; ``beside(states)`` (the states' shapes), if
+    given, is host work done once while the device runs the first chunk (e.g. compiling the
+    evaluation), so the first chunk's time, which the budget extrapolates, is the longer of the
+    two.
 
     With ``resume`` the pre-trained state and the latest complete checkpoint are restored (no
     pre-training; no compile for an agent already done) and the rows logged after it are
@@ -66,13 +72,13 @@ def train_chunks(cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bo
     owned = Stop._instance is None  # hdmpjax train installs the handlers for the whole process
     stop = Stop.install()
     try:
-        return _train_chunks(cfg, out, name, init, chunk, log, resume, shown, stop)
+        return _train_chunks(cfg, out, name, init, chunk, log, resume, shown, beside, stop)
     finally:
         if owned:
             stop.uninstall()
 
 
-def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, shown, stop):
+def _train_chunks(cfg, out, name, init, chunk, log, resume, shown, beside, stop):
     started = time.time()  # train.time_limit_s counts pre-training and compile too
     stop.check(name, 0, None)  # a signal during an earlier agent's evaluation
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
@@ -85,13 +91,14 @@ def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, sho
         for folder in (directory, pretrained):
             for path in checkpoint.clean_temporary(folder):
                 print(f"[{name}] removed {path}, left by a killed save", flush=True)
-    compiling = None
+    precompiled = None
     if resume and checkpoint.latest_step(pretrained) is not None:
         states, pre_losses, pre_positions = checkpoint.restore(pretrained, like)
         print(f"[{name}] pre-trained state restored from {pretrained}", flush=True)
-    else:  # the host compiles the chunk for the state's shapes while the device pre-trains
-        compiling = Background(compiled, chunk, like[0])
-        states, pre_losses, pre_positions = jax.block_until_ready(init(keys))
+    else:  # dispatched: the device pre-trains while the host compiles the chunk
+        pending = init(keys)
+        precompiled = compiled(chunk, like[0])
+        states, pre_losses, pre_positions = jax.block_until_ready(pending)
         checkpoint.save(pretrained, 0, (states, pre_losses, pre_positions), keep=1)
         print(f"[{name}] pre-trained and initialised in {time.time() - started:.0f} s", flush=True)
     if cfg.train.budget_note():
@@ -105,15 +112,14 @@ def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, sho
     if done >= cfg.train.total_iterations:
         print(f"[{name}] already trained ({done} iterations): not compiled again", flush=True)
         return states, pre_losses, pre_positions
-    progress = Progress(cfg.train.total_iterations, name)
-    if compiling is None:
+    progress, start_step = Progress(cfg.train.total_iterations, name), done
+    if precompiled is None:
         chunk, compile_s = compiled(chunk, states)
         print(f"[{name}] training chunk compiled in {compile_s:.0f} s", flush=True)
     else:
-        waited = time.time()
-        chunk, compile_s = compiling.result()
-        print(f"[{name}] training chunk compiled in {compile_s:.0f} s, beside pre-training "
-              f"({time.time() - waited:.0f} s after it)", flush=True)  # fmt: skip
+        chunk, compile_s = precompiled
+        print(f"[{name}] training chunk compiled in {compile_s:.0f} s, beside pre-training",
+              flush=True)  # fmt: skip
     last_chunk_s = 0.0
     with checkpoint.Checkpoints(directory, keep=cfg.train.keep_checkpoints) as saved:
         while done < cfg.train.total_iterations:
@@ -126,6 +132,8 @@ def _train_chunks(cfg, out: Path, name: str, init, chunk, log, resume: bool, sho
                 break
             chunk_start = time.time()
             states, metrics = chunk(states)
+            if beside is not None and done == start_step:  # while the device runs the chunk
+                beside(jax.tree_util.tree_map(abstract, states))
             metrics = jax.device_get(metrics)
             last_chunk_s = time.time() - chunk_start
             log.write(name, done, metrics)
@@ -225,27 +233,9 @@ def compiled(fn, *args):
     return fn, time.time() - t0
 
 
-class Background:
-    """``fn(*args)`` run in a thread from construction; ``result()`` joins it and returns its
-    value or raises its exception. For host work beside a dispatched device program: XLA's
-    compiler releases the GIL, so a compile here overlaps a run (or a compile) there."""
-
-    def __init__(self, fn, *args):
-        self._value, self._error = None, None
-        self._thread = threading.Thread(target=self._run, args=(fn, args), daemon=True)
-        self._thread.start()
-
-    def _run(self, fn, args):
-        try:
-            self._value = fn(*args)
-        except BaseException as error:  # handed to the caller of result()
-            self._error = error
-
-    def result(self):
-        self._thread.join()
-        if self._error is not None:
-            raise self._error
-        return self._value
+def abstract(x) -> jax.ShapeDtypeStruct:
+    """``x``'s shape and dtype, what compiling a program for it needs (no wait for its value)."""
+    return jax.ShapeDtypeStruct(x.shape, x.dtype)
 
 
 def over_budget(limit_s: float, elapsed_s: float, next_chunk_s: float) -> bool:
