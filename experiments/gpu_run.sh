@@ -105,11 +105,13 @@ run_part() {
   esac
   echo "$part rc=$?"
 }
+touch /tmp/parts_started  # the kernel cache comes back only if a part added to it
 for part in "$@"; do
   if [ "${PARALLEL:-0}" = 1 ]; then run_part "$part" & else run_part "$part"; fi
 done
 wait
-if [ -n "${WARP_READY:-}" ] && [ -d ~/.cache/warp ]; then  # the kernel cache, if it can come back
+if [ -n "${WARP_READY:-}" ] && [ -d ~/.cache/warp ] \
+  && [ -n "$(find ~/.cache/warp -newer /tmp/parts_started -type f -print -quit)" ]; then
   echo "warp kernel cache: $(du -sb ~/.cache/warp | cut -f1) bytes" >> "$OUT/gpu.txt"
   tar -C ~/.cache/warp -cf - . | xz -T0 -6 > "$OUT/warp_kernels.tar.xz"
   [ "$(stat -c %s "$OUT/warp_kernels.tar.xz")" -le 16000000 ] || rm -f "$OUT/warp_kernels.tar.xz"
