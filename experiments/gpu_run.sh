@@ -100,7 +100,7 @@ run_part() {
       --out "$OUT/bench_pptrain_gpu.json" --batches ${PPTRAIN_BATCHES:-1280 4096} \
       --variants ${PPTRAIN_VARIANTS:-full} ${PPTRAIN_ARGS:-} > "$OUT/pptrain.log" 2>&1 ;;
     trainbench) timeout ${TRAINBENCH_LIMIT:-400} python3 experiments/benchmark.py \
-      --out "$OUT/bench_train_gpu.json" --skip-dmp --train-batches ${TRAINBENCH_BATCHES:-64 256 1024} \
+      --out "$OUT/bench_train_gpu.json" --skip-dmp --train-batches ${TRAINBENCH_BATCHES:-256 1024 4096} \
       > "$OUT/trainbench.log" 2>&1 ;;
   esac
   echo "$part rc=$?"

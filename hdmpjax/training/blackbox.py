@@ -47,7 +47,6 @@ from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace_config import PickPlaceConfig, demonstration, env_config
 from hdmpjax.training.pickplace_eval import evaluate_policy, replay_learned
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks
-from hdmpjax.training.train import TrainConfig
 
 METHODS = ("pibb", "cmaes")
 
@@ -100,7 +99,8 @@ class BlackBoxConfig:
 
 @dataclasses.dataclass(frozen=True)
 class PickPlaceBlackBoxConfig(PickPlaceConfig):
-    """``pickplace``'s task, env, seeds and evaluation, searched by ``blackbox``."""
+    """``pickplace``'s task, env, seeds, episode budget and evaluation, searched by
+    ``blackbox``."""
 
     blackbox: BlackBoxConfig = BlackBoxConfig()
     dmp: DMPConfig = DMPConfig(formulation="rotated")
@@ -108,13 +108,8 @@ class PickPlaceBlackBoxConfig(PickPlaceConfig):
     runs use): moving the via-point goals shortens the path. Under 'unscaled' the forcing term
     keeps the demo's absolute shape, moving a goal lengthens the path and PI^BB gained 0.3
     (docs/BASELINES_CPU.md)."""
-    train: TrainConfig = TrainConfig(
-        num_envs=128, iterations=30, iterations_per_chunk=5, time_limit_s=360.0
-    )
-    """128 episodes per iteration x 30 iterations per seed. The time limit (compile included)
-    keeps a 5-seed MJX run on one H100 within ~8 minutes with the final evaluation (estimated,
-    not measured: ~2 min compile + 19,200 episodes at 100-150 episodes/s fit in 360 s; at
-    < 80 episodes/s the search stops early, summary.json's ``iterations`` says where)."""
+    # train: pickplace's own (128 episodes per iteration and seed, at most 40 iterations within
+    # train.time_limit_s = 510 s, compile included): the same episode and wall budget as HRL
 
 
 @struct.dataclass
