@@ -176,6 +176,20 @@ class HierarchicalAgent(NamedTuple):
         final, outs = jax.lax.scan(body, self.start(x0, key), inputs)
         return self.finish(x0, final, outs)
 
+    def episodes(
+        self, state: AgentState, reward_fn, x0: Array, keys: Array, explore: Array
+    ) -> Episode:
+        """``vmap(episode)`` over ``keys`` (B, 2) and ``explore`` (B, K + 1), written as one
+        scan of the vmapped step: the same episodes, stacked on a leading axis. Vmapping a
+        scan re-traces its body until the carry's batched leaves settle, with MJX inside it,
+        so this form traces in a fraction of the time (docs/BENCHMARKS.md, "tracing")."""
+        inputs = tuple(jnp.asarray(a) for a in self.schedule())
+        carry = jax.vmap(lambda k: self.start(x0, k))(keys)
+        step = jax.vmap(lambda c, e, row: self.step(state, reward_fn, e, c, row), (0, 0, None))
+        final, outs = jax.lax.scan(lambda c, row: step(c, explore, row), carry, inputs)
+        outs = jax.tree_util.tree_map(lambda a: jnp.swapaxes(a, 0, 1), outs)
+        return jax.vmap(lambda f, o: self.finish(x0, f, o))(final, outs)
+
     def finish(self, x0: Array, final: tuple, outs: tuple) -> Episode:
         """The episode from the last carry and the stacked step outputs (SMDP meta transitions)."""
         cfg = self.config

@@ -295,8 +295,12 @@ def make_run(
     def greedy(state, key, goal):
         return agent.episode(state.agent, trainer_for(goal)[0], x0, key, 0.0)
 
+    def greedy_per_key(state, keys, goal):  # one scan over the keys' episodes
+        explore = jnp.zeros((keys.shape[0], len(agent.config.segment_ends) + 1))
+        return agent.episodes(state.agent, trainer_for(goal)[0], x0, keys, explore)
+
     def over_keys(states, keys):
-        return jax.vmap(jax.vmap(greedy, in_axes=(None, 0, None)))(states, keys, goals)
+        return jax.vmap(greedy_per_key)(states, keys, goals)
 
     many = jax.jit(over_keys)
     stacked = jax.jit(jax.vmap(over_keys))  # policies on a leading axis, one program

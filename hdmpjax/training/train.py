@@ -205,7 +205,7 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
         keys = jnp.concatenate([jax.random.split(key, cfg.num_envs), key_greedy[None]])
         scales, meta_mask = exploration(explore)
         scales = jnp.concatenate([scales, jnp.zeros_like(scales[:1])])
-        both = jax.vmap(lambda k, e: agent.episode(state, reward_fn, x0, k, e))(keys, scales)
+        both = agent.episodes(state, reward_fn, x0, keys, scales)
         batch = jax.tree_util.tree_map(lambda x: x[:-1], both)
         return batch, jax.tree_util.tree_map(lambda x: x[-1], both), meta_mask
 
