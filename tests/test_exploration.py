@@ -166,3 +166,20 @@ def test_a_per_axis_setting_longer_than_the_goal_is_named():
 def test_a_per_option_setting_of_the_wrong_length_is_named(name):
     with pytest.raises(ValueError, match=f"hierarchy.{name} has 2 values for 3 options"):
         _agent(True, **{name: (1, 1)})
+
+
+def test_a_batch_of_episodes_as_one_scan_is_the_vmapped_episode_bit_for_bit():
+    """``HierarchicalAgent.episodes`` (one scan of the vmapped step, what training and the
+    evaluation run) gives every output of ``vmap(episode)``, exactly, exploring or greedy."""
+    _, demo, agent, sub, meta = _agent(False)
+    state = _untrained(agent, sub, meta)
+    x0 = jnp.asarray(demo[0], jnp.float32)
+    keys = jax.random.split(jax.random.PRNGKey(5), 3)
+    explore = jnp.asarray([[1.0] * 4, [0.0] * 4, [0.0, 1.0, 0.0, 0.5]])
+    vmapped = jax.jit(jax.vmap(lambda k, e: agent.episode(state, _reward, x0, k, e)))(keys, explore)
+    scanned = jax.jit(lambda: agent.episodes(state, _reward, x0, keys, explore))()
+    leaves, again = jax.tree_util.tree_leaves(vmapped), jax.tree_util.tree_leaves(scanned)
+    assert len(leaves) == len(again) > 10
+    for a, b in zip(leaves, again, strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert np.ptp(np.asarray(scanned.positions[:, -1, 0])) > 0  # the episodes differ

@@ -181,8 +181,9 @@ class HierarchicalAgent(NamedTuple):
     ) -> Episode:
         """``vmap(episode)`` over ``keys`` (B, 2) and ``explore`` (B, K + 1), written as one
         scan of the vmapped step: the same episodes, stacked on a leading axis. Vmapping a
-        scan re-traces its body until the carry's batched leaves settle, with MJX inside it,
-        so this form traces in a fraction of the time (docs/BENCHMARKS.md, "tracing")."""
+        scan re-traces its body until the carry's batched leaves settle, with MJX inside it;
+        this form traced pick-and-place's programs in a third less time (docs/BENCHMARKS.md,
+        "tracing, and the host's work beside the device's")."""
         inputs = tuple(jnp.asarray(a) for a in self.schedule())
         carry = jax.vmap(lambda k: self.start(x0, k))(keys)
         step = jax.vmap(lambda c, e, row: self.step(state, reward_fn, e, c, row), (0, 0, None))
