@@ -133,7 +133,7 @@ def _train_chunks(cfg, out, name, init, chunk, log, resume, shown, beside, stop)
             chunk_start = time.time()
             states, metrics = chunk(states)
             if beside is not None and done == start_step:  # while the device runs the chunk
-                beside(jax.tree_util.tree_map(abstract, states))
+                beside(like[0])  # a chunk's states keep their shapes
             metrics = jax.device_get(metrics)
             last_chunk_s = time.time() - chunk_start
             log.write(name, done, metrics)
@@ -231,11 +231,6 @@ def compiled(fn, *args):
     if hasattr(fn, "lower"):
         fn = fn.lower(*args).compile()
     return fn, time.time() - t0
-
-
-def abstract(x) -> jax.ShapeDtypeStruct:
-    """``x``'s shape and dtype, what compiling a program for it needs (no wait for its value)."""
-    return jax.ShapeDtypeStruct(x.shape, x.dtype)
 
 
 def over_budget(limit_s: float, elapsed_s: float, next_chunk_s: float) -> bool:
