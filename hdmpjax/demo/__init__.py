@@ -5,10 +5,9 @@ from hdmpjax.demo.demonstration import (
     DemoError,
     Demonstration,
     from_arrays,
-    load_demo,
-    save_demo,
     validate,
 )
+from hdmpjax.demo.files import load_demo, save_demo
 
 _GENERATORS = (
     "equal_height_lift",

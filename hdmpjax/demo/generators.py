@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hdmpjax.demo.demonstration import Demonstration, from_arrays, save_demo
+from hdmpjax.demo.demonstration import Demonstration, from_arrays
+from hdmpjax.demo.files import save_demo
 
 VIA_POINTS = ((20, (-0.075, -0.1, 0.1)), (55, (-0.175, 0.0, 0.05)))
 """(sample index, position) of the via-point task's targets (paper sec. IV, eq. 6)."""

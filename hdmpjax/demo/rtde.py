@@ -20,14 +20,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from hdmpjax.demo.demonstration import (
-    DemoError,
-    Demonstration,
-    file_errors,
-    from_arrays,
-    nonfinite_name,
-    read_text,
-)
+from hdmpjax.demo.demonstration import DemoError, Demonstration, from_arrays, nonfinite_name
+from hdmpjax.demo.files import file_errors, read_text
 
 TIME_COLUMN = "timestamp"
 POSE_COLUMNS = tuple(f"actual_TCP_pose_{i}" for i in range(6))

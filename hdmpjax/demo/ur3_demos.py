@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from hdmpjax.demo.demonstration import Demonstration, from_arrays, save_demo
+from hdmpjax.demo.demonstration import Demonstration, from_arrays
+from hdmpjax.demo.files import save_demo
 
 RATE_HZ = 125.0
 HOME_Q = np.array([-0.388110298, -1.286136031, 1.776315934, -0.490179904, 2.753482356, 0.0])

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hdmpjax.demo.demonstration import DemoError, Demonstration, load_demo
+from hdmpjax.demo.demonstration import DemoError, Demonstration
+from hdmpjax.demo.files import load_demo
 
 MAX_TCP_SPEED = 1.0
 """[m/s] The UR3's typical tool speed (Universal Robots, UR3 technical specifications): a demo
