@@ -1,9 +1,10 @@
-"""Orbax checkpoints of the whole training carry (the only module that imports orbax)."""
+"""Orbax checkpoints of the whole training carry: save, rank, restore, fall back past a damaged
+step (the checks a restored step must pass: `checkpoint_checks`). With `checkpoint_checks`, the
+only modules that import orbax."""
 
 from __future__ import annotations
 
 import errno
-import hashlib
 import json
 import os
 import shutil
@@ -17,19 +18,16 @@ import orbax.checkpoint as ocp
 from orbax.checkpoint.checkpoint_managers import preservation_policy as policies
 
 from hdmpjax.training import rundir
-
-CHECKSUM = "hdmpjax_sha256.json"
-"""Inside each step folder: the sha256 of the saved arrays, written at save, checked at restore."""
-
-
-def checksum(state: Any) -> str:
-    """sha256 over the dtype, shape and bytes of every leaf of ``state`` (in tree order)."""
-    digest = hashlib.sha256()
-    for leaf in jax.tree_util.tree_leaves(jax.device_get(state)):
-        a = np.asarray(leaf)
-        digest.update(f"{a.dtype}{a.shape}".encode())
-        digest.update(np.ascontiguousarray(a).tobytes())
-    return digest.hexdigest()
+from hdmpjax.training.checkpoint_checks import (
+    CHECKSUM,
+    CheckpointError,
+    ShapeMismatch,
+    StructureMismatch,  # noqa: F401 (raised through restore: part of this module's API)
+    checksum,
+    same_shapes,
+    same_structure,
+    verify,
+)
 
 
 def nbytes(state: Any) -> int:
@@ -178,10 +176,6 @@ def best_step(directory: str | Path) -> int | None:
     return None if found is None else found[0]
 
 
-class CheckpointError(ValueError):
-    """A checkpoint that cannot be read (missing, truncated, or of another structure)."""
-
-
 def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int, Any, list[int]]:
     """(step, state, unreadable newer steps) of the first of ``steps`` that restores."""
     abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, like)
@@ -190,12 +184,12 @@ def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int,
         for step in steps:
             try:
                 state = manager.restore(step, args=ocp.args.StandardRestore(abstract))
-                _same_shapes(directory / str(step), abstract, state)
-                _verify(directory / str(step), state)
+                same_shapes(directory / str(step), abstract, state)
+                verify(directory / str(step), state)
             except ShapeMismatch:
                 raise  # another config's run: not a damaged step to fall back from
             except Exception as err:  # orbax / tensorstore raise many types for a bad file
-                _same_structure(directory / str(step), abstract, err)
+                same_structure(directory / str(step), abstract, err)
                 first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
                 errors.append(f"step {step}: {type(err).__name__}: {first}")
                 unreadable.append(step)
@@ -204,96 +198,6 @@ def _newest_readable(directory: Path, like: Any, steps: list[int]) -> tuple[int,
                 continue
             return step, state, unreadable
     raise CheckpointError(f"no readable checkpoint in {directory}: " + "; ".join(errors))
-
-
-class ShapeMismatch(CheckpointError):
-    """A checkpoint whose arrays have other shapes or dtypes than the state they are restored
-    into (orbax would return them as saved): written with another config."""
-
-
-class StructureMismatch(ShapeMismatch):
-    """A checkpoint whose state has other fields than the one it is restored into (written by
-    another hdmpjax version, e.g. before ``train.KeptPolicy``, or another config)."""
-
-
-def _paths(tree: Any, prefix: tuple = ()) -> set[tuple[str, ...]]:
-    """The leaf paths of a saved tree's metadata (nested mappings and sequences; empty ones and
-    None, an optimiser's empty state, hold no array)."""
-    if tree is None:
-        return set()
-    if hasattr(tree, "keys"):
-        items = [(str(k), tree[k]) for k in tree.keys()]
-    elif isinstance(tree, (list, tuple)):
-        items = [(str(i), v) for i, v in enumerate(tree)]
-    else:
-        return {prefix}
-    return set().union(*(_paths(v, (*prefix, k)) for k, v in items))
-
-
-def _key(entry: Any) -> str:
-    for attr in ("name", "key", "idx"):
-        if hasattr(entry, attr):
-            return str(getattr(entry, attr))
-    return str(entry)
-
-
-def _same_structure(folder: Path, abstract: Any, err: Exception) -> None:
-    """``StructureMismatch`` naming the fields that only the checkpoint or only ``abstract``
-    has, when restoring ``folder`` failed (``err``) and the saved tree's fields differ; nothing
-    when they are the same or the step's metadata cannot be read (a damaged step)."""
-    try:
-        saved = ocp.StandardCheckpointer().metadata(folder / "default").item_metadata
-        have = _paths(saved)
-    except Exception:
-        return
-    want = {
-        tuple(_key(k) for k in path) for path, _ in jax.tree_util.tree_leaves_with_path(abstract)
-    }
-    if not have or have == want:  # unreadable metadata (a damaged step) or the same fields
-        return
-
-    def fields(paths):
-        heads = sorted({p[0] for p in paths})
-        return ", ".join(f"'{h}' ({sum(p[0] == h for p in paths)} arrays)" for h in heads)
-
-    parts = []
-    if want - have:
-        parts.append(f"this version's state has {fields(want - have)} that the checkpoint lacks")
-    if have - want:
-        parts.append(f"the checkpoint has {fields(have - want)} that this state lacks")
-    raise StructureMismatch(
-        f"{folder}: {'; '.join(parts)}: written by another hdmpjax version or config, it cannot "
-        "be restored into this one (train again, or use the version that wrote it)"
-    ) from err
-
-
-def _same_shapes(folder: Path, abstract: Any, state: Any) -> None:
-    want = jax.tree_util.tree_leaves_with_path(abstract)
-    got = jax.tree_util.tree_leaves(state)
-    for (path, a), b in zip(want, got, strict=True):
-        if tuple(a.shape) != tuple(np.shape(b)) or np.dtype(a.dtype) != np.asarray(b).dtype:
-            where = jax.tree_util.keystr(path)
-            raise ShapeMismatch(
-                f"{folder}: {where} is {np.asarray(b).dtype}{list(np.shape(b))} there and "
-                f"{np.dtype(a.dtype)}{list(a.shape)} in this config's state: written with "
-                "another config"
-            )
-
-
-def _verify(folder: Path, state: Any) -> None:
-    """``CheckpointError`` when ``state`` does not match the step's recorded checksum, or its
-    parameters (``state.agent`` where there is one) are not finite. A step without a checksum
-    file (written before checksums, or killed between orbax's rename and the record) is
-    checked for finiteness only."""
-    record = folder / CHECKSUM
-    if record.exists():
-        if json.loads(record.read_text())["sha256"] != checksum(state):
-            raise CheckpointError("checksum mismatch: its files changed after they were written")
-    params = getattr(state, "agent", None)
-    for leaf in jax.tree_util.tree_leaves(params):
-        a = np.asarray(leaf)
-        if np.issubdtype(a.dtype, np.floating) and not np.isfinite(a).all():
-            raise CheckpointError("non-finite parameters")
 
 
 def _steps(directory: str | Path) -> tuple[Path, list[int]]:
