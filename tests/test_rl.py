@@ -58,8 +58,8 @@ def test_buffer_rejects_misshaped_batches():
     chex.assert_trees_all_equal_shapes(replay.add(buf, transition(4)), buf)
 
 
-def make_learner(cfg, act_dim=1):
-    learner = DDPG(Actor(action_dim=act_dim), Critic(hidden=(16,)), cfg)
+def make_learner(cfg, act_dim=1, dtype=None):
+    learner = DDPG(Actor(action_dim=act_dim, dtype=dtype), Critic(hidden=(16,), dtype=dtype), cfg)
     tr = transition(8, act_dim=act_dim)
     unit_actions = jax.random.normal(jax.random.PRNGKey(9), tr.action.shape)  # out_std ~ 1
     actor = init_actor(jax.random.PRNGKey(0), learner.actor, tr.actor_obs, unit_actions)
@@ -87,10 +87,12 @@ def test_critic_target_hand_computed_terminal_and_non_terminal():
     np.testing.assert_allclose(float(metrics["critic_loss"]), want, rtol=1e-5)
 
 
-def test_critic_learns_a_constant_reward_bandit():
-    """One-step episodes with reward 1: Q converges to 1 (rejax-style probe)."""
+@pytest.mark.parametrize("dtype", [None, jnp.bfloat16])
+def test_critic_learns_a_constant_reward_bandit(dtype):
+    """One-step episodes with reward 1: Q converges to 1 (rejax-style probe), also with the
+    layers computing in bfloat16."""
     cfg = DDPGConfig(critic_lr=1e-2, actor_lr=0.0, twin_critics=False)
-    learner, state, tr = make_learner(cfg)
+    learner, state, tr = make_learner(cfg, dtype=dtype)
     batch = tr._replace(reward=jnp.ones(8), discount=jnp.zeros(8))
     step = jax.jit(lambda s, k: learner.update(s, batch, k))
     for k in jax.random.split(jax.random.PRNGKey(3), 300):
@@ -364,3 +366,43 @@ def test_option_axis_table_broadcasts_numbers_and_pads_tuples():
     np.testing.assert_allclose(table, [[5, 5, 5], [0.1, 0.2, 1], [3, 3, 3]], rtol=1e-7)
     with pytest.raises(ValueError, match="option 1 has 4 per-axis factors for a 3-D goal"):
         option_axis_table((1.0, (1, 1, 1, 1)), 3)
+
+
+def test_bfloat16_networks_keep_float32_parameters_and_outputs_and_their_function():
+    obs = jax.random.normal(jax.random.PRNGKey(0), (64, 4))
+    actions = jax.random.normal(jax.random.PRNGKey(1), (64, 2))
+    full, half = Critic(), Critic(dtype=jnp.bfloat16)
+    variables = init_critic(jax.random.PRNGKey(2), full, obs, actions)
+    chex.assert_trees_all_equal_shapes_and_dtypes(
+        variables, init_critic(jax.random.PRNGKey(2), half, obs, actions)
+    )
+    q_full, q_half = full.apply(variables, obs, actions), half.apply(variables, obs, actions)
+    assert q_half.dtype == jnp.float32
+    # bfloat16 keeps 8 bits of mantissa: the same function to ~1 % of its scale, not exactly
+    scale = float(jnp.abs(q_full).max())
+    assert 0 < float(jnp.abs(q_half - q_full).max()) < 0.02 * scale
+    actor = Actor(action_dim=2, dtype=jnp.bfloat16)
+    a = actor.apply(init_actor(jax.random.PRNGKey(3), actor, obs, actions), obs)
+    assert a.dtype == jnp.float32 and a.shape == (64, 2)
+
+
+def test_a_hierarchical_chunk_trains_with_bfloat16_networks_and_an_unknown_dtype_is_named():
+    from hdmpjax.demo.generators import viapoint_line
+    from hdmpjax.overrides import apply_overrides
+    from hdmpjax.training.builder import make_run
+    from hdmpjax.training.viapoint import ViaPointConfig
+
+    tiny = ["seeds=1", "pretrain_iters=2", "goal_copies=1", "train.num_envs=2",
+            "train.iterations=1", "train.sub_updates=2", "train.meta_updates=2"]  # fmt: skip
+    demo = viapoint_line(0).position
+    half = [*tiny, "sub.network_dtype=bfloat16", "meta.network_dtype=bfloat16"]
+    _, init, chunk, _ = make_run(apply_overrides(ViaPointConfig(), half), demo, True)
+    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
+    states, metrics = chunk(states)
+    assert all(np.isfinite(leaf).all() for leaf in jax.tree_util.tree_leaves(metrics))
+    kernel = states.agent.sub.critic["params"]["MLP_0"]["Dense_0"]["kernel"]
+    assert kernel.dtype == jnp.float32
+    with pytest.raises(ValueError, match="unknown network_dtype 'float16'; choose from"):
+        make_run(
+            apply_overrides(ViaPointConfig(), [*tiny, "sub.network_dtype=float16"]), demo, True
+        )

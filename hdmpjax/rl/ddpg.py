@@ -102,6 +102,10 @@ class DDPGConfig:
     2016's normalized advantage function), a local model whose action gradient holds beyond the
     exploring actions it was fitted on."""
 
+    network_dtype: str = "float32"
+    """The dtype the actor's and critics' layers compute in: ``float32`` or ``bfloat16``
+    (parameters, optimiser state and outputs stay float32; a throughput lever, issue 19)."""
+
     ensemble: int = 0
     """> 0: this many critics, independently initialised and trained on the same batches; the
     actor ascends their mean (an ensemble's mean Q has a lower-variance action gradient than one

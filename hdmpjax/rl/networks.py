@@ -10,6 +10,7 @@ forcing targets) the policy can leave the demonstration's range.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import flax.linen as nn
 import jax
@@ -19,16 +20,19 @@ from jax import Array
 
 
 class MLP(nn.Module):
-    """ReLU hidden layers and a linear output layer."""
+    """ReLU hidden layers and a linear output layer. ``dtype`` is the dtype the layers compute
+    in (None: float32); the parameters stay float32 (flax's ``param_dtype``), and the output is
+    float32 either way, so ``bfloat16`` changes only the matmuls and activations."""
 
     hidden: Sequence[int]
     out_dim: int
+    dtype: Any = None
 
     @nn.compact
     def __call__(self, x: Array) -> Array:
         for width in self.hidden:
-            x = nn.relu(nn.Dense(width)(x))
-        return nn.Dense(self.out_dim)(x)
+            x = nn.relu(nn.Dense(width, dtype=self.dtype)(x))
+        return nn.Dense(self.out_dim, dtype=self.dtype)(x).astype(jnp.float32)
 
 
 def _constant(module: nn.Module, name: str, init: float, size: int, ndim: int) -> Array:
@@ -42,6 +46,7 @@ class Actor(nn.Module):
 
     action_dim: int
     hidden: Sequence[int] = (32, 32, 32)
+    dtype: Any = None
 
     @nn.compact
     def __call__(self, obs: Array) -> Array:
@@ -49,7 +54,7 @@ class Actor(nn.Module):
         in_std = _constant(self, "in_std", 1.0, obs.shape[-1], obs.ndim)
         out_mean = _constant(self, "out_mean", 0.0, self.action_dim, obs.ndim)
         out_std = _constant(self, "out_std", 1.0, self.action_dim, obs.ndim)
-        y = MLP(self.hidden, self.action_dim)((obs - in_mean) / in_std)
+        y = MLP(self.hidden, self.action_dim, self.dtype)((obs - in_mean) / in_std)
         return out_mean + out_std * y
 
 
@@ -57,10 +62,11 @@ class Critic(nn.Module):
     """Action value ``Q(obs, action)`` of standardised inputs; returns shape ``obs.shape[:-1]``."""
 
     hidden: Sequence[int] = (128, 128, 128)
+    dtype: Any = None
 
     @nn.compact
     def __call__(self, obs: Array, action: Array) -> Array:
-        return MLP(self.hidden, 1)(_standardised(self, obs, action))[..., 0]
+        return MLP(self.hidden, 1, self.dtype)(_standardised(self, obs, action))[..., 0]
 
 
 def _standardised(module: nn.Module, obs: Array, action: Array) -> Array:
@@ -86,13 +92,14 @@ class QuadraticCritic(nn.Module):
     action_dim: int
     dims: int = -1
     hidden: Sequence[int] = (128, 128, 128)
+    dtype: Any = None
 
     @nn.compact
     def __call__(self, obs: Array, action: Array) -> Array:
         z = _standardised(self, obs, action)
         n = self.action_dim if self.dims < 0 else self.dims
         z_obs, u = z[..., : obs.shape[-1]], z[..., obs.shape[-1] : obs.shape[-1] + n]
-        heads = MLP(self.hidden, 1 + n + n * (n + 1) // 2)(z_obs)
+        heads = MLP(self.hidden, 1 + n + n * (n + 1) // 2, self.dtype)(z_obs)
         value, b, entries = heads[..., 0], heads[..., 1 : 1 + n], heads[..., 1 + n :]
         rows, cols = np.tril_indices(n)
         lower = jnp.zeros(heads.shape[:-1] + (n, n)).at[..., rows, cols].set(entries)

@@ -159,9 +159,11 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
     phases = targets.meta_inputs  # (K, 1) the start phases; the meta actor's input from them
     targets = targets._replace(meta_inputs=meta_actor_input(hcfg, system.alpha, phases))
     agent = HierarchicalAgent(
-        sub=DDPG(Actor(action_dim=dim), make_critic(cfg.sub, dim), cfg.sub),
+        sub=DDPG(
+            Actor(action_dim=dim, dtype=network_dtype(cfg.sub)), make_critic(cfg.sub, dim), cfg.sub
+        ),
         meta=DDPG(
-            Actor(action_dim=dim),
+            Actor(action_dim=dim, dtype=network_dtype(cfg.meta)),
             make_critic(cfg.meta, dim, hcfg.meta_dims),
             cfg.meta,
             low=jnp.asarray(demo.min(axis=0) - cfg.goal_margin, jnp.float32),
@@ -181,15 +183,26 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
 
 
 CRITIC_HEADS = ("mlp", "quadratic")
+NETWORK_DTYPES = ("float32", "bfloat16")
+
+
+def network_dtype(cfg: DDPGConfig):
+    """The compute dtype ``cfg.network_dtype`` names (None for float32, flax's default)."""
+    if cfg.network_dtype not in NETWORK_DTYPES:
+        raise ValueError(
+            f"unknown network_dtype {cfg.network_dtype!r}; choose from {NETWORK_DTYPES}"
+        )
+    return None if cfg.network_dtype == "float32" else jnp.bfloat16
 
 
 def make_critic(cfg: DDPGConfig, action_dim: int, dims: int = -1) -> Critic | QuadraticCritic:
     """The critic network that ``cfg.critic_head`` names; a quadratic one over the first ``dims``
     action dimensions (those a learner picks; -1: all)."""
+    dtype = network_dtype(cfg)
     if cfg.critic_head == "mlp":
-        return Critic()
+        return Critic(dtype=dtype)
     if cfg.critic_head == "quadratic":
-        return QuadraticCritic(action_dim=action_dim, dims=dims)
+        return QuadraticCritic(action_dim=action_dim, dims=dims, dtype=dtype)
     raise ValueError(f"unknown critic_head {cfg.critic_head!r}; choose from {CRITIC_HEADS}")
 
 
