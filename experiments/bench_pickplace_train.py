@@ -7,7 +7,10 @@ episode, for one seed, the actors moving (``actor_delay=0``). Compile time is re
 (the first call minus the best later one). Each ``--variant`` splits the iteration: ``full``
 (the experiment's step), ``no_updates`` (``sub_updates = meta_updates = 1``: rollouts and replay
 writes), ``no_physics`` (``physics=False``: DMPs, networks and updates without MJX), so that
-physics, networks and updates are read from differences. Device memory is the peak the
+physics, networks and updates are read from differences; two are precision levers of the full
+iteration: ``bf16_networks`` (``sub`` / ``meta.network_dtype=bfloat16``) and
+``default_precision`` (traced under ``jax.default_matmul_precision("default")`` instead of the
+process's setting, ``highest`` in ``gpu_run.sh``). Device memory is the peak the
 allocator reports (GPU only). Pre-training is cut to 200 steps: it does not change the cost
 of an iteration (every array has a fixed shape).
 
@@ -34,7 +37,7 @@ from hdmpjax.training.pickplace import (
     make_pickplace,
 )
 
-VARIANTS = ("full", "no_updates", "no_physics")
+VARIANTS = ("full", "no_updates", "no_physics", "bf16_networks", "default_precision")
 
 
 def config(num_envs: int, variant: str, base: PickPlaceConfig | None = None) -> PickPlaceConfig:
@@ -54,6 +57,12 @@ def config(num_envs: int, variant: str, base: PickPlaceConfig | None = None) -> 
         train = dataclasses.replace(train, sub_updates=1, meta_updates=1)
     elif variant not in VARIANTS:
         raise SystemExit(f"unknown variant {variant!r}; choose from {VARIANTS}")
+    if variant == "bf16_networks":
+        base = dataclasses.replace(
+            base,
+            sub=dataclasses.replace(base.sub, network_dtype="bfloat16"),
+            meta=dataclasses.replace(base.meta, network_dtype="bfloat16"),
+        )
     return dataclasses.replace(
         base, seeds=1, pretrain_iters=200, train=train, physics=variant != "no_physics"
     )
@@ -71,9 +80,13 @@ def bench_iteration(
     """One row: compile, seconds per iteration and the rates for ``num_envs`` under ``variant``
     (of ``base``, the defaults if None)."""
     cfg = config(num_envs, variant, base)
-    _, init, chunk, _, _ = make_pickplace(cfg, demonstration(cfg))
-    states, _, _ = jax.block_until_ready(init(jax.random.split(jax.random.PRNGKey(0), 1)))
-    first, best, metrics = time_chunk(chunk, states, repeats)
+    precision = jax.config.jax_default_matmul_precision  # the process's (None: XLA's default)
+    if variant == "default_precision":
+        precision = "default"
+    with jax.default_matmul_precision(precision):  # traced (and compiled) under it
+        _, init, chunk, _, _ = make_pickplace(cfg, demonstration(cfg))
+        states, _, _ = jax.block_until_ready(init(jax.random.split(jax.random.PRNGKey(0), 1)))
+        first, best, metrics = time_chunk(chunk, states, repeats)
     steps = cfg.task.num_steps
     substeps = UR3PickPlace(env_config(cfg)).n_substeps if cfg.physics else 0
     updates = cfg.train.sub_updates + cfg.train.meta_updates
@@ -92,6 +105,7 @@ def bench_iteration(
         "updates_per_s": updates / best,
         "peak_memory_bytes": peak_memory_bytes(),
         "eval_return_finite": finite,
+        "matmul_precision": precision,
     }
     print(json.dumps(row), flush=True)
     return row

@@ -23,9 +23,13 @@ if [ -f .warp/SHA256SUMS ] && (cd .warp && sha256sum --quiet -c SHA256SUMS >/dev
   # under $OUT, copied to .warp/ and carried): its first kernel build took ~150 s on an H200.
   [ -f .warp/warp_kernels.tar.xz ] && mkdir -p ~/.cache/warp && tar -C ~/.cache/warp -xJf .warp/warp_kernels.tar.xz
 fi
-export XLA_FLAGS=--xla_gpu_triton_gemm_any=true JAX_DEFAULT_MATMUL_PRECISION=highest PYTHONUNBUFFERED=1
+# MATMUL_PRECISION=default: the precision lever of issue 19 (the runs use highest, float32
+# matmuls; at default XLA may compute float32 matmuls on an H100 / H200 in TF32).
+export XLA_FLAGS=--xla_gpu_triton_gemm_any=true PYTHONUNBUFFERED=1
+export JAX_DEFAULT_MATMUL_PRECISION=${MATMUL_PRECISION:-highest}
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/gpu.txt"
 python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.devices())" >> "$OUT/gpu.txt"
+echo "matmul precision: $JAX_DEFAULT_MATMUL_PRECISION" >> "$OUT/gpu.txt"
 echo "warp-lang: $([ -n "${WARP_READY:-}" ] && echo unpacked || echo absent)" >> "$OUT/gpu.txt"
 # Each training part gets train.time_limit_s (counted from pre-training, compile included) and a
 # part timeout a margin longer, for the final evaluation and figures (PP_MARGIN: 5 x 32
