@@ -85,15 +85,21 @@ def test_eq7_in_metres_is_the_same_episode_with_lengths_in_metres():
     assert cm.eq7_in_metres(total_cm) == pytest.approx(sum(total_m.values()), rel=1e-4)
 
 
+def _hdmpjax(*args: str) -> None:
+    """``python -m hdmpjax ARGS`` in its own process at XLA's default -O2: at the suite's -O0
+    (conftest) one MJX physics episode of 1350 steps ran for over 25 minutes on 2 cores."""
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    subprocess.run([sys.executable, "-m", "hdmpjax", *args], env=env, check=True, timeout=2400)
+
+
 @pytest.mark.slow
 def test_tiny_pickplace_run_in_mjx(tmp_path):
     """The whole pipeline on CPU: 7-D pre-training, one training iteration on the UR3 in MJX
-    (1350 control steps of physics), the greedy evaluation, the summary and Figs. 8-11. Slow
-    (13 min on 2 cores, XLA compiling the MJX plant into the chunk and the evaluation): ``make
-    test-all``; ``make test`` covers MJX physics in tests/test_ur3_env.py and this pipeline
-    without physics in tests/test_pickplace_case2.py."""
+    (1350 control steps of physics), the greedy evaluation, the summary and Figs. 8-11, then
+    ``hdmpjax eval`` of the run. Slow (``make test-all``); ``make test`` covers MJX physics in
+    tests/test_ur3_env.py and this pipeline without physics in tests/test_pickplace_case2.py."""
     out = tmp_path / "pp"
-    cli.main(["train", "pickplace", "--out", str(out), *sum((["--set", s] for s in CPU), [])])
+    _hdmpjax("train", "pickplace", "--out", str(out), *sum((["--set", s] for s in CPU), []))
     summary = json.loads((out / "summary.json").read_text())
     assert summary["eval_episodes"] == 1 and summary["nonfinite_episodes"] == 0
     assert summary["learned_path_length_m"] > 0.5  # the arm moved through the task
@@ -103,7 +109,7 @@ def test_tiny_pickplace_run_in_mjx(tmp_path):
     assert np.isfinite(summary["final_iterate"]["return"])
     names = {p.name for p in out.glob("*.png")}
     assert {"fig8_trajectory.png", "fig11_gripper.png", "curves_success_return.png"} <= names
-    cli.main(["eval", str(out), "--episodes", "1"])  # restores the checkpoint, trains nothing
+    _hdmpjax("eval", str(out), "--episodes", "1")  # restores the checkpoint, trains nothing
     report = json.loads((out / "eval.json").read_text())
     assert report["eval_episodes"] == 1 and "hold" in report["reward_terms"]
     # 2000 pre-training steps give a rough 7-D reference (about 7 mm mean tracking error on CPU);
@@ -122,9 +128,7 @@ def test_eval_physics_tracks_a_physics_free_runs_policy_with_the_ur3_in_mjx(tmp_
     cli.main(["train", "pickplace", "--out", str(out), *sets])
     summary = json.loads((out / "summary.json").read_text())
     assert np.isnan(summary["success_rate"]) and summary["tracking_error_max_m"] == 0.0
-    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
-    cmd = ["eval", str(out), "--episodes", "1", "--physics", "--with-pretrained"]
-    subprocess.run([sys.executable, "-m", "hdmpjax", *cmd], env=env, check=True, timeout=1200)
+    _hdmpjax("eval", str(out), "--episodes", "1", "--physics", "--with-pretrained")
     report = json.loads((out / "eval_physics.json").read_text())
     assert report["physics"] and report["nonfinite_episodes"] == 0
     for measured in (report, report["pretrained"]):
