@@ -23,7 +23,7 @@ if [ -f .warp/SHA256SUMS ] && (cd .warp && sha256sum --quiet -c SHA256SUMS >/dev
   # under $OUT, copied to .warp/ and carried): its first kernel build took ~150 s on an H200.
   [ -f .warp/warp_kernels.tar.xz ] && mkdir -p ~/.cache/warp && tar -C ~/.cache/warp -xJf .warp/warp_kernels.tar.xz
 fi
-# MATMUL_PRECISION=default: the precision lever of issue 19 (the runs use highest, float32
+# MATMUL_PRECISION=default: a precision lever (docs/BENCHMARKS.md; the runs use highest, float32
 # matmuls; at default XLA may compute float32 matmuls on an H100 / H200 in TF32).
 export XLA_FLAGS=--xla_gpu_triton_gemm_any=true PYTHONUNBUFFERED=1
 export JAX_DEFAULT_MATMUL_PRECISION=${MATMUL_PRECISION:-highest}

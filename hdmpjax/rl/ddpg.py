@@ -104,7 +104,8 @@ class DDPGConfig:
 
     network_dtype: str = "float32"
     """The dtype the actor's and critics' layers compute in: ``float32`` or ``bfloat16``
-    (parameters, optimiser state and outputs stay float32; a throughput lever, issue 19)."""
+    (parameters, optimiser state and outputs stay float32; a throughput lever:
+    docs/BENCHMARKS.md)."""
 
     ensemble: int = 0
     """> 0: this many critics, independently initialised and trained on the same batches; the
