@@ -99,6 +99,18 @@ def _parse_row(path: Path, lineno: int, header: list[str], row: list[str]) -> li
     return values
 
 
+def check_finite(path: Path, table: np.ndarray, columns: list[str], lines: list[int]) -> None:
+    """``DemoError`` naming the column, row and file line of the first NaN / inf of ``table``
+    (rows x columns, ``lines[row]`` the row's line in the file)."""
+    bad = np.argwhere(~np.isfinite(table))
+    if len(bad):
+        row, c = (int(i) for i in bad[0])
+        raise DemoError(
+            f"{path}: column {columns[c]!r} is not finite ({nonfinite_name(table[row, c])}) "
+            f"at row {row} (line {lines[row]})"
+        )
+
+
 def _read_csv(path: Path) -> Demonstration:
     try:
         rows = list(csv.reader(io.StringIO(read_text(path), newline="")))
@@ -122,13 +134,7 @@ def _read_csv(path: Path) -> Demonstration:
     ]
     data = [_parse_row(path, lineno, header, row) for lineno, row in lines]
     table = np.array(data, dtype=np.float64).reshape(len(data), len(header))
-    bad = np.argwhere(~np.isfinite(table))
-    if len(bad):
-        row, c = (int(i) for i in bad[0])
-        raise DemoError(
-            f"{path}: column {header[c]!r} is not finite ({nonfinite_name(table[row, c])}) "
-            f"at row {row} (line {lines[row][0]})"
-        )
+    check_finite(path, table, header, [lineno for lineno, _ in lines])
     col = dict(zip(header, table.T, strict=True))
     quat = np.stack([col[c] for c in QUAT_COLUMNS], axis=1) if quat_cols else None
     with file_errors(path):

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from hdmpjax.demo.demonstration import DemoError, Demonstration, from_arrays, nonfinite_name
-from hdmpjax.demo.files import file_errors, read_text
+from hdmpjax.demo.demonstration import DemoError, Demonstration, from_arrays
+from hdmpjax.demo.files import check_finite, file_errors, read_text
 
 TIME_COLUMN = "timestamp"
 POSE_COLUMNS = tuple(f"actual_TCP_pose_{i}" for i in range(6))
@@ -105,13 +105,7 @@ def load_rtde_csv(
             values[r] = [float(row[i]) for i in index]
         except ValueError as err:
             raise DemoError(f"{path}: line {line}: non-numeric value ({err})") from None
-    bad = np.argwhere(~np.isfinite(values))
-    if len(bad):
-        r, c = (int(i) for i in bad[0])
-        raise DemoError(
-            f"{path}: column {wanted[c]!r} is not finite ({nonfinite_name(values[r, c])}) "
-            f"at row {r} (line {rows[r][0]})"
-        )
+    check_finite(path, values, list(wanted), [line for line, _ in rows])
     time = values[:, 0] - values[0, 0] if len(values) else values[:, 0]
     pose = values[:, 1:7]
     gripper = values[:, 7] if gripper_column else None
