@@ -10,8 +10,8 @@ import pytest
 from hdmpjax.demo.generators import viapoint_line
 from hdmpjax.overrides import apply_overrides
 from hdmpjax.rl.ddpg import DDPGConfig
-from hdmpjax.rl.networks import QuadraticCritic, init_critic
-from hdmpjax.training.builder import make_critic, make_run
+from hdmpjax.rl.networks import QuadraticCritic, init_critic, make_critic
+from hdmpjax.training.builder import make_run
 from hdmpjax.training.viapoint import ViaPointConfig
 
 

@@ -265,8 +265,7 @@ def test_option_prior_scale_gives_each_options_meta_observation_its_factor():
 
     import jax.numpy as jnp
 
-    from hdmpjax.rl.hierarchy_config import HierarchyConfig
-    from hdmpjax.training.builder import option_prior_scale
+    from hdmpjax.rl.hierarchy_config import HierarchyConfig, option_prior_scale
 
     hcfg = HierarchyConfig(segment_ends=(100, 250, 400), option_prior=(20.0, 1.0, 5.0))
     alpha = 4.6
@@ -282,8 +281,7 @@ def test_meta_phase_basis_gives_each_option_start_its_own_bump():
     their option from it."""
     import dataclasses
 
-    from hdmpjax.rl.hierarchy_config import HierarchyConfig, meta_actor_input
-    from hdmpjax.training.builder import option_prior_scale
+    from hdmpjax.rl.hierarchy_config import HierarchyConfig, meta_actor_input, option_prior_scale
 
     hcfg = HierarchyConfig(
         segment_ends=(450, 600, 925, 1125, 1350), option_prior=(20.0, 1.0, 5.0, 2.0, 3.0)

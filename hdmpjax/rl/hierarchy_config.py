@@ -178,3 +178,24 @@ def option_axis_table(values: tuple, dim: int) -> np.ndarray:
 def has_axis_entries(values: tuple) -> bool:
     """Whether a per-option tuple gives any option per-axis factors."""
     return any(isinstance(value, (tuple, list)) for value in values)
+
+
+def option_prior_scale(hcfg: HierarchyConfig, alpha: float, dim: int | None = None):
+    """``obs -> factor``: ``hcfg.option_prior[k]`` for the meta observations of option ``k``
+    (the meta actor sees the phase ``s_k = exp(-alpha t_k / T)`` at the option's start, or its
+    bumps: ``hierarchical.option_of_meta_input``); None where no factors are set. Where an
+    entry gives per-axis factors (``option_axis_table``, goal dimension ``dim``) the factor is
+    ``(batch, dim)``, else ``(batch,)``."""
+    if not hcfg.option_prior or not hcfg.hierarchical:
+        return None
+    if has_axis_entries(hcfg.option_prior):
+        if dim is None:
+            raise ValueError("per-axis hierarchy.option_prior entries need the goal dimension")
+        factors = jnp.asarray(option_axis_table(hcfg.option_prior, dim))
+    else:
+        factors = jnp.asarray(hcfg.option_prior, jnp.float32)
+
+    def scale(obs):
+        return factors[option_of_meta_input(hcfg, alpha, obs)]
+
+    return scale

@@ -10,13 +10,16 @@ forcing targets) the policy can leave the demonstration's range.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
+
+if TYPE_CHECKING:
+    from hdmpjax.rl.ddpg import DDPGConfig
 
 
 class MLP(nn.Module):
@@ -135,3 +138,27 @@ def init_critic(
 def count_params(variables: dict) -> int:
     """Number of trainable parameters."""
     return sum(x.size for x in jax.tree_util.tree_leaves(variables["params"]))
+
+
+CRITIC_HEADS = ("mlp", "quadratic")
+NETWORK_DTYPES = ("float32", "bfloat16")
+
+
+def network_dtype(cfg: DDPGConfig):
+    """The compute dtype ``cfg.network_dtype`` names (None for float32, flax's default)."""
+    if cfg.network_dtype not in NETWORK_DTYPES:
+        raise ValueError(
+            f"unknown network_dtype {cfg.network_dtype!r}; choose from {NETWORK_DTYPES}"
+        )
+    return None if cfg.network_dtype == "float32" else jnp.bfloat16
+
+
+def make_critic(cfg: DDPGConfig, action_dim: int, dims: int = -1) -> Critic | QuadraticCritic:
+    """The critic network that ``cfg.critic_head`` names; a quadratic one over the first ``dims``
+    action dimensions (those a learner picks; -1: all)."""
+    dtype = network_dtype(cfg)
+    if cfg.critic_head == "mlp":
+        return Critic(dtype=dtype)
+    if cfg.critic_head == "quadratic":
+        return QuadraticCritic(action_dim=action_dim, dims=dims, dtype=dtype)
+    raise ValueError(f"unknown critic_head {cfg.critic_head!r}; choose from {CRITIC_HEADS}")

@@ -23,12 +23,10 @@ from hdmpjax.rl.ddpg import DDPG, DDPGConfig
 from hdmpjax.rl.hierarchical import HierarchicalAgent
 from hdmpjax.rl.hierarchy_config import (
     HierarchyConfig,
-    has_axis_entries,
     meta_actor_input,
-    option_axis_table,
-    option_of_meta_input,
+    option_prior_scale,
 )
-from hdmpjax.rl.networks import Actor, Critic, QuadraticCritic
+from hdmpjax.rl.networks import Actor, make_critic, network_dtype
 from hdmpjax.rl.pretrain import option_targets
 from hdmpjax.rl.regression import fit_actor
 from hdmpjax.tasks.via_point import ViaPointTask
@@ -180,51 +178,6 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
         plant=plant,
     )
     return agent, targets
-
-
-CRITIC_HEADS = ("mlp", "quadratic")
-NETWORK_DTYPES = ("float32", "bfloat16")
-
-
-def network_dtype(cfg: DDPGConfig):
-    """The compute dtype ``cfg.network_dtype`` names (None for float32, flax's default)."""
-    if cfg.network_dtype not in NETWORK_DTYPES:
-        raise ValueError(
-            f"unknown network_dtype {cfg.network_dtype!r}; choose from {NETWORK_DTYPES}"
-        )
-    return None if cfg.network_dtype == "float32" else jnp.bfloat16
-
-
-def make_critic(cfg: DDPGConfig, action_dim: int, dims: int = -1) -> Critic | QuadraticCritic:
-    """The critic network that ``cfg.critic_head`` names; a quadratic one over the first ``dims``
-    action dimensions (those a learner picks; -1: all)."""
-    dtype = network_dtype(cfg)
-    if cfg.critic_head == "mlp":
-        return Critic(dtype=dtype)
-    if cfg.critic_head == "quadratic":
-        return QuadraticCritic(action_dim=action_dim, dims=dims, dtype=dtype)
-    raise ValueError(f"unknown critic_head {cfg.critic_head!r}; choose from {CRITIC_HEADS}")
-
-
-def option_prior_scale(hcfg: HierarchyConfig, alpha: float, dim: int | None = None):
-    """``obs -> factor``: ``hcfg.option_prior[k]`` for the meta observations of option ``k``
-    (the meta actor sees the phase ``s_k = exp(-alpha t_k / T)`` at the option's start, or its
-    bumps: ``hierarchical.option_of_meta_input``); None where no factors are set. Where an
-    entry gives per-axis factors (``option_axis_table``, goal dimension ``dim``) the factor is
-    ``(batch, dim)``, else ``(batch,)``."""
-    if not hcfg.option_prior or not hcfg.hierarchical:
-        return None
-    if has_axis_entries(hcfg.option_prior):
-        if dim is None:
-            raise ValueError("per-axis hierarchy.option_prior entries need the goal dimension")
-        factors = jnp.asarray(option_axis_table(hcfg.option_prior, dim))
-    else:
-        factors = jnp.asarray(hcfg.option_prior, jnp.float32)
-
-    def scale(obs):
-        return factors[option_of_meta_input(hcfg, alpha, obs)]
-
-    return scale
 
 
 class Run(NamedTuple):
