@@ -142,7 +142,7 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment(
             "pickplace_pibb",
             "baseline of pickplace: PI^BB (reward-weighted averaging, Stulp & Sigaud 2012)",
-            f"{_BB}:pibb_config",
+            "hdmpjax.training.blackbox_config:pibb_config",
             f"{_BB}:run_blackbox",
             "hdmpjax.commands.plot_pickplace:plot_pickplace",
             demo="hdmpjax.demo.user:pickplace_demo",
@@ -152,7 +152,7 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment(
             "pickplace_cmaes",
             "baseline of pickplace: CMA-ES (evosax) over the same parameters",
-            f"{_BB}:cmaes_config",
+            "hdmpjax.training.blackbox_config:cmaes_config",
             f"{_BB}:run_blackbox",
             "hdmpjax.commands.plot_pickplace:plot_pickplace",
             demo="hdmpjax.demo.user:pickplace_demo",

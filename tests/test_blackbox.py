@@ -16,7 +16,8 @@ from hdmpjax.overrides import ConfigError, apply_overrides
 from hdmpjax.rl import rbf_options
 from hdmpjax.rl.blackbox import pibb_weights
 from hdmpjax.training import rundir
-from hdmpjax.training.blackbox import PickPlaceBlackBoxConfig, make_blackbox
+from hdmpjax.training.blackbox import make_blackbox
+from hdmpjax.training.blackbox_config import PickPlaceBlackBoxConfig
 from hdmpjax.training.pickplace import demonstration
 
 ROOT = Path(__file__).resolve().parents[1]
