@@ -38,7 +38,7 @@ from mujoco import rollout as mj_rollout
 
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs import UR3PickPlace
-from hdmpjax.envs.ur3_pickplace import SceneConfig, for_batch
+from hdmpjax.envs.scene_config import SceneConfig, for_batch
 
 
 def _batched(d: mjx.Data, batch: int) -> mjx.Data:

@@ -18,7 +18,6 @@ e · 0.0425 m.
 
 from __future__ import annotations
 
-import dataclasses
 from importlib import resources
 from pathlib import Path
 
@@ -29,6 +28,7 @@ import numpy as np
 from flax import struct
 
 from hdmpjax.envs._mjx import mjx
+from hdmpjax.envs.scene_config import IMPLS, SceneConfig, default_config
 from hdmpjax.robot import kinematics
 from hdmpjax.typing import Array, Float
 
@@ -47,7 +47,6 @@ def scene_path(name: str = "pickplace.xml") -> Path:
 
 MJCF_PATH = scene_path()
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
-IMPLS = ("jax", "warp")
 GRIPPER_STROKE = 0.0425
 """Finger travel [m] at e = 1 (ctrlrange of the ``gripper`` actuator)."""
 
@@ -55,72 +54,6 @@ GRIPPER_STROKE = 0.0425
 def _mjx_rank_rules():
     """MJX internals rely on implicit rank promotion; allow it there even under a strict config."""
     return jax.numpy_rank_promotion("allow")
-
-
-@dataclasses.dataclass(frozen=True)
-class SceneConfig:
-    """The UR3 pick-and-place scene and its controller (frozen; experiments nest it as ``env``
-    and ``--set env.<key>=...`` changes it)."""
-
-    ctrl_dt: float = 0.008
-    """Control period [s]: 125 Hz as in the paper."""
-    ik_iterations: int = 4
-    """DLS iterations per control step (warm-started); docs/PHYSICS.md has the error vs
-    iterations."""
-    ik_damping: float = 1e-2
-    velocity_feedforward: bool = True
-    object_pos: tuple[float, float, float] | None = (0.30, -0.20, 0.04)
-    """Object centre at reset (case 1; case 2 uses (0.30, -0.12, 0.04)). An experiment's config
-    may leave it None for its own default (the pick-and-place case's); the env needs a value."""
-    object_noise: float = 0.0
-    """Half-width [m] of the uniform xy noise added to object_pos at reset."""
-    place_target: tuple[float, float, float] = (0.34, 0.24, 0.19)
-    place_tol: float = 0.02
-    """Object centre within this distance [m] of place_target (and upright) counts as placed."""
-    upright_cos: float = 0.985
-    """cos(tilt) above which the object counts as upright (≈ 10°)."""
-    impl: str = "jax"
-    """MJX backend: ``"jax"`` (XLA, any device) or ``"warp"`` (MuJoCo Warp through MJX: CUDA
-    GPUs, or the CPU through Warp's own clang; needs ``pip install -e ".[warp]"``; float32, its
-    contact and constraint buffers fixed by ``warp_nconmax`` / ``warp_njmax``;
-    docs/PHYSICS.md)."""
-    warp_nconmax: int = 32
-    """MJX-Warp only: contact slots per episode."""
-    warp_worlds: int = 1
-    """MJX-Warp only: the most episodes stepped in one batch (every ``vmap`` around
-    ``env.step`` multiplied). MuJoCo Warp keeps one contact buffer for the whole batch, of
-    ``naconmax = warp_nconmax * warp_worlds`` slots; a larger batch drops contacts (MuJoCo
-    Warp prints an overflow warning). The trainers set it from their batch (``for_batch``)."""
-    warp_njmax: int = 160
-    """MJX-Warp only: constraint rows per episode (9 equality rows + 4 per pyramidal contact)."""
-    xml_path: str = ""
-    """The scene's MJCF file; '': the packaged ``mjcf/pickplace.xml`` (``scene_path``)."""
-    max_contact_points: int = -1
-    """MJX only: keep the ``max_contact_points`` deepest contacts per condim group each step
-    (the MJX ``<custom><numeric name="max_contact_points">``); -1 keeps every contact slot
-    (158 here, 641 constraint rows). C MuJoCo ignores it. docs/PHYSICS.md has the measured
-    effect."""
-    max_geom_pairs: int = -1
-    """MJX only: per pair of geom types keep the ``max_geom_pairs`` pairs nearest by bounding
-    sphere before narrow phase (MJX's broad-phase cull; -1: all 52 pairs). C MuJoCo ignores it."""
-    solver_iterations: int = 0
-    """Constraint solver iterations (0: the MJCF's 5)."""
-    ls_iterations: int = 0
-    """Line-search iterations (0: the MJCF's 8)."""
-
-
-def default_config() -> SceneConfig:
-    """A fresh default configuration."""
-    return SceneConfig()
-
-
-def for_batch(config: SceneConfig, episodes: int) -> SceneConfig:
-    """``config`` with MJX-Warp's shared contact buffer sized for ``episodes`` stepped at once
-    (never smaller than ``config.warp_worlds``); unchanged for MJX-JAX, whose buffers are per
-    episode."""
-    if config.impl != "warp" or episodes <= config.warp_worlds:
-        return config
-    return dataclasses.replace(config, warp_worlds=int(episodes))
 
 
 @struct.dataclass

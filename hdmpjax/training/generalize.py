@@ -18,7 +18,8 @@ import jax
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
-from hdmpjax.envs.ur3_pickplace import UR3PickPlace, for_batch
+from hdmpjax.envs.scene_config import for_batch
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 from hdmpjax.robot.reach import check_reachable
 from hdmpjax.tasks.reach import ReachTask
 from hdmpjax.tasks.ur3_plant import make_plant

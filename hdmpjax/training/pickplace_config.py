@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
-from hdmpjax.envs.ur3_pickplace import SceneConfig, for_batch
+from hdmpjax.envs.scene_config import SceneConfig, for_batch
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask

@@ -15,7 +15,8 @@ import jax
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
-from hdmpjax.envs.ur3_pickplace import SceneConfig, UR3PickPlace, for_batch
+from hdmpjax.envs.scene_config import SceneConfig, for_batch
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 from hdmpjax.geometry import path_length
 from hdmpjax.rl.ddpg import DDPGConfig
 from hdmpjax.rl.hierarchy_config import HierarchyConfig
