@@ -183,7 +183,7 @@ def has_axis_entries(values: tuple) -> bool:
 def option_prior_scale(hcfg: HierarchyConfig, alpha: float, dim: int | None = None):
     """``obs -> factor``: ``hcfg.option_prior[k]`` for the meta observations of option ``k``
     (the meta actor sees the phase ``s_k = exp(-alpha t_k / T)`` at the option's start, or its
-    bumps: ``hierarchical.option_of_meta_input``); None where no factors are set. Where an
+    bumps: ``option_of_meta_input``); None where no factors are set. Where an
     entry gives per-axis factors (``option_axis_table``, goal dimension ``dim``) the factor is
     ``(batch, dim)``, else ``(batch,)``."""
     if not hcfg.option_prior or not hcfg.hierarchical:
