@@ -19,7 +19,7 @@ import numpy as np
 from jax import Array
 
 if TYPE_CHECKING:
-    from hdmpjax.rl.ddpg import DDPGConfig
+    from hdmpjax.rl.ddpg_config import DDPGConfig
 
 
 class MLP(nn.Module):

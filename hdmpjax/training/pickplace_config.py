@@ -11,7 +11,7 @@ import numpy as np
 
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs.scene_config import SceneConfig, for_batch
-from hdmpjax.rl.ddpg import DDPGConfig
+from hdmpjax.rl.ddpg_config import DDPGConfig
 from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import pose_reference

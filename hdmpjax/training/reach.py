@@ -18,7 +18,7 @@ from hdmpjax.demo import ur3_demos
 from hdmpjax.envs.scene_config import SceneConfig, for_batch
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 from hdmpjax.geometry import path_length
-from hdmpjax.rl.ddpg import DDPGConfig
+from hdmpjax.rl.ddpg_config import DDPGConfig
 from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
 from hdmpjax.tasks.ur3_plant import make_plant, pose_reference
