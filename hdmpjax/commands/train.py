@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     from hdmpjax.demo import DemoError
     from hdmpjax.overrides import ConfigError
     from hdmpjax.robot.reach import UnreachableGoal
-    from hdmpjax.training import rundir, runner
+    from hdmpjax.training import rundir, runner, signals
 
     tiny = False
     try:
@@ -88,10 +88,10 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"error: {err}")
     except ValueError as err:  # a config value a runner's checks refuse (a case, a demo name)
         sys.exit(f"error: {err}")
-    runner.Stop.install()  # SIGTERM / SIGINT from here on: finish the chunk, save, exit 143 / 130
+    signals.Stop.install()  # SIGTERM / SIGINT from here on: finish the chunk, save, exit 143 / 130
     try:
         summary = experiment.run(cfg, out, resume=resume, demo=demo)
-    except runner.Interrupted as stop:
+    except signals.Interrupted as stop:
         print(f"{stop}; resume with: hdmpjax train --resume {out}", file=sys.stderr, flush=True)
         sys.exit(stop.exit_code)
     except (rundir.RunDirError, UnreachableGoal) as err:
