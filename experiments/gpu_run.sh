@@ -10,6 +10,7 @@
 # second carries [.warp/part-ab] and runs the Warp parts. A Warp call writes Warp's compiled
 # kernels as $OUT/warp_kernels.tar.xz (when under 16 MB): copied to .warp/ and carried with
 # part-ab, it spares the next machine the first kernel build (~150 s on an H200).
+# The part compare (run last) draws runs/pickplace{,_pibb,_cmaes} in one plot.
 # Budgets: PP_SET / PP_TIME (pickplace), IMPROVE_SET / IMPROVE_TIME, GEN_SET / GEN_TIME,
 # TRAINBENCH_* and PHYS_* override the defaults below.
 set -u
@@ -115,9 +116,17 @@ run_part() {
 }
 touch /tmp/parts_started  # the kernel cache comes back only if a part added to it
 for part in "$@"; do
+  [ "$part" = compare ] && continue
   if [ "${PARALLEL:-0}" = 1 ]; then run_part "$part" & else run_part "$part"; fi
 done
 wait
+# compare: after the other parts, the case-1 runs under runs/ (this call's, or a warm machine's
+# earlier calls': runs/ is ignored, so it stays between calls) in one plot and one table.
+if printf '%s\n' "$@" | grep -qx compare; then
+  runs=$(ls -d runs/pickplace runs/pickplace_pibb runs/pickplace_cmaes 2>/dev/null)
+  python3 experiments/plot_compare.py $runs --out "$OUT/compare_case1.png" > "$OUT/compare.log" 2>&1
+  echo "compare rc=$? ($(echo $runs))"
+fi
 if [ -n "${WARP_READY:-}" ] && [ -d ~/.cache/warp ] \
   && [ -n "$(find ~/.cache/warp -newer /tmp/parts_started -type f -print -quit)" ]; then
   echo "warp kernel cache: $(du -sb ~/.cache/warp | cut -f1) bytes" >> "$OUT/gpu.txt"
