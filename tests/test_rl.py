@@ -9,7 +9,7 @@ import pytest
 from hdmpjax.rl import replay
 from hdmpjax.rl.ddpg import DDPG, DDPGConfig, Transition
 from hdmpjax.rl.networks import Actor, Critic, init_actor, init_critic
-from hdmpjax.rl.regression import fit_actor
+from hdmpjax.rl.regression import fit_actor, fit_actors
 
 
 def transition(n, obs_dim=2, act_dim=1, reward=0.0, discount=0.99):
@@ -238,6 +238,28 @@ def test_standardized_pretraining_fits_the_small_output_too():
         err = Actor(action_dim=2).apply(variables, x) - y
         relative[standardized] = float(jnp.sqrt(jnp.mean(err[:, 1] ** 2)) / jnp.std(y[:, 1]))
     assert relative[True] < relative[False] / 3, relative
+
+
+def test_actors_fitted_in_one_loop_are_those_fitted_alone():
+    """Pre-training's sub- and meta-actor share one ``lax.scan`` (``fit_actors``): each ends
+    where it ends fitted alone, parameters and loss curve, under the cosine schedule and the
+    standardized loss, although their inputs, outputs and scales differ."""
+    x1 = jax.random.normal(jax.random.PRNGKey(0), (300, 4))
+    y1 = jnp.sin(x1[:, :3]) * jnp.array([[1.0, 10.0, 60.0]])
+    x2 = jax.random.normal(jax.random.PRNGKey(1), (40, 6))
+    y2 = jnp.cos(x2[:, :2])
+    problems = [
+        (jax.random.PRNGKey(2), Actor(action_dim=3), x1, y1),
+        (jax.random.PRNGKey(3), Actor(action_dim=2), x2, y2),
+    ]
+    rates = {"learning_rate": 3e-3, "final_learning_rate": 1e-6, "standardized": True}
+    together = fit_actors(problems, 500, **rates)
+    for problem, (variables, losses) in zip(problems, together, strict=True):
+        alone, alone_losses = fit_actor(*problem, 500, **rates)
+        np.testing.assert_allclose(losses, alone_losses, rtol=1e-6)
+        for a, b in zip(jax.tree.leaves(variables), jax.tree.leaves(alone), strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-7)
+        assert float(losses[-1]) < 0.1 * float(losses[0])
 
 
 def test_pretraining_step_size_is_checked_before_anything_runs():

@@ -38,30 +38,70 @@ def fit_actor(
     (the network's own output scale), so that a dimension with large targets (a gripper's
     open/close forcing) does not take the fit from the others.
     """
-    variables = init_actor(key, actor, inputs, targets)
-    constants = variables["constants"]
+    rates = {"learning_rate": learning_rate, "eps": eps}
+    rates |= {"final_learning_rate": final_learning_rate, "standardized": standardized}
+    ((variables, losses),) = fit_actors([(key, actor, inputs, targets)], num_iters, **rates)
+    return variables, losses
+
+
+def fit_actors(
+    problems: list[tuple[Array, Actor, Array, Array]],
+    num_iters: int,
+    learning_rate: float = 1e-4,
+    eps: float = 1e-3,
+    final_learning_rate: float | None = None,
+    standardized: bool = False,
+) -> list[tuple[dict, Array]]:
+    """``fit_actor`` of each ``(key, actor, inputs, targets)`` problem, all in one ``lax.scan``.
+
+    The problems share nothing but the loop: each step takes one Adam step of every problem
+    (Adam is per parameter; its step count, and so the schedule, is the same for all), so each
+    result is what ``fit_actor`` gives that problem alone (equal to float rounding: XLA may
+    fuse the two problems' reductions differently). Pre-training fits the sub- and meta-actor
+    this way: one loop of 30k steps instead of two one after the other, whose small steps are
+    bound by per-step overhead more than by arithmetic on a GPU (on 2 CPU cores, where the
+    arithmetic is what counts, the wall time is the same either way).
+    """
+    setups = [_regression(key, actor, x, y, standardized) for key, actor, x, y in problems]
     rate = learning_rate
     if final_learning_rate is not None:
         alpha = final_learning_rate / learning_rate
         rate = optax.cosine_decay_schedule(learning_rate, max(num_iters, 1), alpha)
     opt = optax.adam(rate, eps=eps)
+
+    def total(params):
+        losses = jnp.stack([loss(p) for (_, loss), p in zip(setups, params, strict=True)])
+        return jnp.sum(losses), losses  # d(sum)/d(params_i) = d(loss_i)/d(params_i)
+
+    def body(carry, _):
+        params, state = carry
+        (_, losses), grads = jax.value_and_grad(total, has_aux=True)(params)
+        updates, state = opt.update(grads, state, params)
+        return (optax.apply_updates(params, updates), state), losses
+
+    params = tuple(variables["params"] for variables, _ in setups)
+    (params, _), losses = jax.lax.scan(body, (params, opt.init(params)), length=num_iters)
+    return [
+        ({"params": p, "constants": variables["constants"]}, losses[:, i])
+        for i, (p, (variables, _)) in enumerate(zip(params, setups, strict=True))
+    ]
+
+
+def _regression(key: Array, actor: Actor, inputs: Array, targets: Array, standardized: bool):
+    """``(variables, loss(params))``: the actor's initial variables (its output scale from the
+    targets, ``init_actor``) and the mean over samples of the summed squared output error,
+    each output's error in units of its target's std when ``standardized``."""
+    variables = init_actor(key, actor, inputs, targets)
+    constants = variables["constants"]
     scale = 1.0
     if standardized:
         scale = jnp.reshape(constants["out_std"], (1,) * (targets.ndim - 1) + (-1,))
 
-    def loss_fn(params):
+    def loss(params):
         pred = actor.apply({"params": params, "constants": constants}, inputs)
         return jnp.mean(jnp.sum(((pred - targets) / scale) ** 2, axis=-1))
 
-    def body(carry, _):
-        params, state = carry
-        loss, grads = jax.value_and_grad(loss_fn)(params)
-        updates, state = opt.update(grads, state, params)
-        return (optax.apply_updates(params, updates), state), loss
-
-    init = (variables["params"], opt.init(variables["params"]))
-    (params, _), losses = jax.lax.scan(body, init, length=num_iters)
-    return {"params": params, "constants": constants}, losses
+    return variables, loss
 
 
 @struct.dataclass

@@ -28,7 +28,7 @@ from hdmpjax.rl.hierarchy_config import (
 )
 from hdmpjax.rl.networks import Actor, make_critic, network_dtype
 from hdmpjax.rl.pretrain import option_targets
-from hdmpjax.rl.regression import fit_actor
+from hdmpjax.rl.regression import fit_actors
 from hdmpjax.tasks.via_point import ViaPointTask
 from hdmpjax.training.train import TrainConfig, make_trainer
 
@@ -236,15 +236,13 @@ def make_run(
         _, metrics, trainer = trainer_for(goal)
         key_sub, key_meta, key_init = jax.random.split(key, 3)
         if actors is None:  # pre-trained on the demo here
-            rates = pretrain_settings(cfg)
-            sub_actor, sub_losses = fit_actor(
-                key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets,
-                cfg.pretrain_iters, **rates,
-            )  # fmt: skip
-            meta_actor, meta_losses = fit_actor(
-                key_meta, agent.meta.actor, targets.meta_inputs, targets.meta_targets,
-                cfg.pretrain_iters, **rates,
-            )  # fmt: skip
+            problems = [
+                (key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets),
+                (key_meta, agent.meta.actor, targets.meta_inputs, targets.meta_targets),
+            ]  # both in one loop: on a GPU about half the time of one after the other
+            (sub_actor, sub_losses), (meta_actor, meta_losses) = fit_actors(
+                problems, cfg.pretrain_iters, **pretrain_settings(cfg)
+            )
             report = {"sub_loss": sub_losses[-1], "meta_loss": meta_losses[-1]}
         else:  # pre-trained elsewhere: the critics and buffers built anew
             (sub_actor, meta_actor), report = actors, {"sub_loss": jnp.nan, "meta_loss": jnp.nan}
