@@ -80,8 +80,8 @@ train() {  # train NAME SECONDS MARGIN [--set ...]: one experiment under its bud
 # compiles then overlap on the host's cores. Timings are then those of a shared GPU.
 CONCURRENT=1
 if [ "${PARALLEL:-0}" = 1 ]; then
-  CONCURRENT=$#
-  export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $#, 3))")
+  CONCURRENT=$(printf '%s\n' "$@" | grep -vcx compare)  # compare runs after them, alone
+  export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $CONCURRENT, 3))")
 fi
 run_part() {
   local part=$1
