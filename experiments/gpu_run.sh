@@ -3,7 +3,7 @@
 # under its own time limit, writing results under $OUT (run directories as one .tar.gz each,
 # checkpoints left out, since the device tool returns at most 8 files).
 #   parts: physics dmp improve generalize pickplace pickplace_case2 pickplace_pibb pickplace_cmaes
-#          pickplace_shortcut trainbench levers pptrain warp (MJX-Warp beside MJX-JAX: needs .warp/)
+#          pickplace_shortcut trainbench levers pptrain pretrain warp (MJX-Warp beside MJX-JAX: needs .warp/)
 # MJX-Warp (part warp, or PPTRAIN_ARGS="--set env.impl=warp"): after experiments/pack_warp.sh, two
 # calls back to back on one warm machine (the second within the first's 30 s idle release): the
 # first carries [.whl, .warp/part-aa, .warp/SHA256SUMS] and runs any part without Warp, the
@@ -108,6 +108,9 @@ run_part() {
     pptrain) timeout ${PPTRAIN_LIMIT:-330} python3 experiments/bench_pickplace_train.py \
       --out "$OUT/bench_pptrain_gpu.json" --batches ${PPTRAIN_BATCHES:-1280 4096} \
       --variants ${PPTRAIN_VARIANTS:-full} ${PPTRAIN_ARGS:-} > "$OUT/pptrain.log" 2>&1 ;;
+    pretrain) timeout ${PRETRAIN_LIMIT:-240} python3 experiments/bench_pretrain.py \
+      --out "$OUT/bench_pretrain_gpu.json" --iters ${PRETRAIN_ITERS:-5000} \
+      --variants ${PRETRAIN_VARIANTS:-two_loops one_loop one_loop_unroll8} > "$OUT/pretrain.log" 2>&1 ;;
     trainbench) timeout ${TRAINBENCH_LIMIT:-400} python3 experiments/benchmark.py \
       --out "$OUT/bench_train_gpu.json" --skip-dmp --train-batches ${TRAINBENCH_BATCHES:-256 1024 4096} \
       > "$OUT/trainbench.log" 2>&1 ;;

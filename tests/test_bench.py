@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -28,3 +30,21 @@ def test_bench_writes_rollout_fit_and_reference_rows_with_their_errors(tmp_path)
     euler = next(r for r in results if r.get("integrator") == "euler" and r["forcing"] == "rbf50")
     assert rk4["error_m"]["demo_step"] < 1e-4 and rk4["error_m"]["1ms"] < 1e-4  # any step
     assert euler["error_m"]["demo_step"] < 1e-6 < 1e-4 < euler["error_m"]["1ms"]  # its own only
+
+
+def test_pretrain_bench_times_both_schedules_and_they_fit_alike(tmp_path):
+    """``experiments/bench_pretrain.py`` at 20 steps: a row per variant with its times, and the
+    one-loop pre-training ends at the two-loop one's losses (the same fits, one loop)."""
+    out = tmp_path / "pretrain.json"
+    cmd = [sys.executable, "experiments/bench_pretrain.py", "--out", str(out), "--iters", "20"]
+    cmd += ["--repeats", "1", "--variants", "two_loops", "one_loop", "--set", "seeds=2"]
+    subprocess.run(cmd, cwd=ROOT, check=True, timeout=600, capture_output=True, text=True)
+    two, one = json.loads(out.read_text())["results"]
+    assert (two["variant"], one["variant"]) == ("two_loops", "one_loop")
+    for row in (two, one):
+        assert row["run_s"] > 0 and row["us_per_step"] > 0 and len(row["sub_loss"]) == 2
+    for name in ("sub_loss", "meta_loss"):
+        assert np.allclose(one[name], two[name], rtol=1e-5), name
+    bad = [sys.executable, "experiments/bench_pretrain.py", "--out", str(out), "--variants", "x"]
+    refused = subprocess.run(bad, check=False, cwd=ROOT, capture_output=True, text=True)
+    assert refused.returncode != 0 and "unknown variant 'x'" in refused.stderr

@@ -51,6 +51,7 @@ def fit_actors(
     eps: float = 1e-3,
     final_learning_rate: float | None = None,
     standardized: bool = False,
+    unroll: int = 1,
 ) -> list[tuple[dict, Array]]:
     """``fit_actor`` of each ``(key, actor, inputs, targets)`` problem, all in one ``lax.scan``.
 
@@ -80,7 +81,8 @@ def fit_actors(
         return (optax.apply_updates(params, updates), state), losses
 
     params = tuple(variables["params"] for variables, _ in setups)
-    (params, _), losses = jax.lax.scan(body, (params, opt.init(params)), length=num_iters)
+    carry = (params, opt.init(params))
+    (params, _), losses = jax.lax.scan(body, carry, length=num_iters, unroll=unroll)
     return [
         ({"params": p, "constants": variables["constants"]}, losses[:, i])
         for i, (p, (variables, _)) in enumerate(zip(params, setups, strict=True))
