@@ -25,7 +25,8 @@ import numpy as np
 
 from hdmpjax import registry
 from hdmpjax.rl.regression import fit_actors
-from hdmpjax.training.builder import build, pretrain_settings
+from hdmpjax.training.builder import build
+from hdmpjax.training.hrl_config import pretrain_settings
 from hdmpjax.training.pickplace import demonstration
 
 

@@ -18,7 +18,7 @@ import pickplace_landscape as landscape  # noqa: E402
 from hdmpjax.envs.ur3_cplayback import place_reference  # noqa: E402
 from hdmpjax.envs.ur3_pickplace import UR3PickPlace  # noqa: E402
 from hdmpjax.geometry import path_length  # noqa: E402
-from hdmpjax.training.builder import DMPConfig  # noqa: E402
+from hdmpjax.training.hrl_config import DMPConfig  # noqa: E402
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config  # noqa: E402
 
 

@@ -34,7 +34,7 @@ from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 from hdmpjax.geometry import path_length
 from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.rl.pretrain import option_targets
-from hdmpjax.training.builder import DMPConfig
+from hdmpjax.training.hrl_config import DMPConfig
 from hdmpjax.training.pickplace import PickPlaceConfig, demonstration, env_config
 
 LIFTED, FRONT, RELEASE = 1, 2, 3  # option indices of the goals that move

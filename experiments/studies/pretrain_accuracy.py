@@ -27,7 +27,8 @@ import numpy as np
 
 from hdmpjax import registry
 from hdmpjax.rl.regression import fit_actor
-from hdmpjax.training.builder import build, pretrain_settings
+from hdmpjax.training.builder import build
+from hdmpjax.training.hrl_config import pretrain_settings
 from hdmpjax.training.pickplace import demonstration, make_pickplace
 from hdmpjax.training.pickplace_eval import evaluate_policy
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 
 from hdmpjax.overrides import ConfigError
-from hdmpjax.training.builder import DMPConfig
+from hdmpjax.training.hrl_config import DMPConfig
 from hdmpjax.training.pickplace_config import PickPlaceConfig
 
 METHODS = ("pibb", "cmaes")

@@ -24,7 +24,8 @@ from hdmpjax.robot.reach import check_reachable
 from hdmpjax.tasks.reach import ReachTask
 from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.training import rundir
-from hdmpjax.training.builder import DMPConfig, episodes_at_once, make_run
+from hdmpjax.training.builder import make_run
+from hdmpjax.training.hrl_config import DMPConfig, episodes_at_once
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.reach import ReachConfig, reach_demonstration
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations

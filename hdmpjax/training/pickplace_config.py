@@ -15,7 +15,7 @@ from hdmpjax.rl.ddpg_config import DDPGConfig
 from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.tasks.pickplace import PickPlaceTask
 from hdmpjax.tasks.ur3_plant import pose_reference
-from hdmpjax.training.builder import DMPConfig, HRLConfig, episodes_at_once
+from hdmpjax.training.hrl_config import DMPConfig, HRLConfig, episodes_at_once
 from hdmpjax.training.train import TrainConfig
 
 CASES = {

@@ -23,7 +23,8 @@ from hdmpjax.rl.hierarchy_config import HierarchyConfig
 from hdmpjax.tasks.reach import ReachTask, time_to_goal
 from hdmpjax.tasks.ur3_plant import make_plant, pose_reference
 from hdmpjax.training import rundir
-from hdmpjax.training.builder import DMPConfig, HRLConfig, episodes_at_once, make_run
+from hdmpjax.training.builder import make_run
+from hdmpjax.training.hrl_config import DMPConfig, HRLConfig, episodes_at_once
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.runner import environment, prepare_run_dir, train_chunks, trained_iterations
 from hdmpjax.training.train import TrainConfig

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from hdmpjax.training.builder import HRLConfig
+from hdmpjax.training.hrl_config import HRLConfig
 
 
 @dataclasses.dataclass(frozen=True)
