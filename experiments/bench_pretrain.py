@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import jax
 import numpy as np
+from bench_train import time_chunk  # experiments/bench_train.py: compile apart, best of repeats
 
 from hdmpjax import registry
 from hdmpjax.rl.regression import fit_actors
@@ -54,14 +54,8 @@ def pretraining(cfg, variant: str):
 def bench(cfg, variant: str, repeats: int) -> dict:
     fn = pretraining(cfg, variant)
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
-    t0 = time.perf_counter()
-    jax.block_until_ready(fn(keys))
-    first = time.perf_counter() - t0
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        sub, meta = jax.block_until_ready(fn(keys))
-        best = min(best, time.perf_counter() - t0)
+    # time_chunk threads a state through its calls: here the keys, the same every call
+    first, best, (sub, meta) = time_chunk(lambda k: (k, fn(k)), keys, repeats)
     return {
         "variant": variant,
         "seeds": cfg.seeds,
