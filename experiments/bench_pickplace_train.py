@@ -10,9 +10,14 @@ writes), ``no_physics`` (``physics=False``: DMPs, networks and updates without M
 physics, networks and updates are read from differences; two are precision levers of the full
 iteration: ``bf16_networks`` (``sub`` / ``meta.network_dtype=bfloat16``) and
 ``default_precision`` (traced under ``jax.default_matmul_precision("default")`` instead of the
-process's setting, ``highest`` in ``gpu_run.sh``). Device memory is the peak the
-allocator reports (GPU only). Pre-training is cut to 200 steps: it does not change the cost
-of an iteration (every array has a fixed shape).
+process's setting, ``highest`` in ``gpu_run.sh``); ``short_solver`` is a physics lever:
+the constraint solver's iterations 5 -> 3 and its line search's 8 -> 4 (``env.solver_iterations``
+/ ``env.ls_iterations``: MJX's line search is a ``scan`` of that many steps, each computed for
+every episode of a ``vmap``, its solver a ``while_loop`` of up to that many trips, run until
+every episode of the batch has converged), which kept the open-loop placement to 0.3 mm and the
+friction grasp on CPU (docs/BENCHMARKS.md, "Throughput levers, checked on CPU"). Device
+memory is the peak the allocator reports (GPU only). Pre-training is cut to 200 steps: it does
+not change the cost of an iteration (every array has a fixed shape).
 
 ``python experiments/bench_pickplace_train.py --out runs/bench_pp.json --batches 1280 4096``;
 ``--set KEY=VALUE`` changes the experiment's config first (``--set env.impl=warp``: MJX-Warp).
@@ -37,7 +42,9 @@ from hdmpjax.training.pickplace import (
     make_pickplace,
 )
 
-VARIANTS = ("full", "no_updates", "no_physics", "bf16_networks", "default_precision")
+VARIANTS = (
+    "full", "no_updates", "no_physics", "bf16_networks", "default_precision", "short_solver",
+)  # fmt: skip
 
 
 def config(num_envs: int, variant: str, base: PickPlaceConfig | None = None) -> PickPlaceConfig:
@@ -57,6 +64,9 @@ def config(num_envs: int, variant: str, base: PickPlaceConfig | None = None) -> 
         train = dataclasses.replace(train, sub_updates=1, meta_updates=1)
     elif variant not in VARIANTS:
         raise SystemExit(f"unknown variant {variant!r}; choose from {VARIANTS}")
+    if variant == "short_solver":
+        env = dataclasses.replace(base.env, solver_iterations=3, ls_iterations=4)
+        base = dataclasses.replace(base, env=env)
     if variant == "bf16_networks":
         base = dataclasses.replace(
             base,

@@ -1,12 +1,15 @@
-"""``hdmpjax bench`` at tiny sizes: every DMP row is produced, with its accuracy (speed itself is
-measured by the script, never asserted here)."""
+"""The benchmark scripts at tiny sizes: ``hdmpjax bench``'s DMP rows with their accuracy, the
+pre-training bench's rows, the pick-and-place training bench's variants (speed itself is
+measured by the scripts, never asserted here)."""
 
+import dataclasses
 import json
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,3 +51,21 @@ def test_pretrain_bench_times_both_schedules_and_they_fit_alike(tmp_path):
     bad = [sys.executable, "experiments/bench_pretrain.py", "--out", str(out), "--variants", "x"]
     refused = subprocess.run(bad, check=False, cwd=ROOT, capture_output=True, text=True)
     assert refused.returncode != 0 and "unknown variant 'x'" in refused.stderr
+
+
+def test_pickplace_train_bench_variants_change_only_what_they_name():
+    """``bench_pickplace_train.config``: each variant's config differs from ``full`` where its
+    name says (``short_solver``: the solver's 3 and line search's 4 iterations) and nowhere else
+    that shapes the physics; an unknown variant is refused by name."""
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import bench_pickplace_train as bench
+
+    full = bench.config(8, "full")
+    short = bench.config(8, "short_solver")
+    assert (full.env.solver_iterations, full.env.ls_iterations) == (0, 0)  # the MJCF's 5 / 8
+    assert (short.env.solver_iterations, short.env.ls_iterations) == (3, 4)
+    assert dataclasses.replace(short.env, solver_iterations=0, ls_iterations=0) == full.env
+    assert short.train == full.train and short.physics and not bench.config(8, "no_physics").physics
+    assert bench.config(8, "bf16_networks").sub.network_dtype == "bfloat16"
+    with pytest.raises(SystemExit, match="unknown variant 'fast'"):
+        bench.config(8, "fast")
