@@ -59,9 +59,9 @@ def fit_actors(
     (Adam is per parameter; its step count, and so the schedule, is the same for all), so each
     result is what ``fit_actor`` gives that problem alone (equal to float rounding: XLA may
     fuse the two problems' reductions differently). Pre-training fits the sub- and meta-actor
-    this way: one loop of 30k steps instead of two one after the other, whose small steps are
-    bound by per-step overhead more than by arithmetic on a GPU (on 2 CPU cores, where the
-    arithmetic is what counts, the wall time is the same either way).
+    this way: one loop of 30k steps instead of two one after the other, for a GPU, where a step
+    of such small networks may cost its kernel launches more than its arithmetic (timed by
+    ``experiments/bench_pretrain.py``; on 2 CPU cores the wall time is the same either way).
     """
     setups = [_regression(key, actor, x, y, standardized) for key, actor, x, y in problems]
     rate = learning_rate
