@@ -25,7 +25,7 @@ from bench_train import time_chunk  # experiments/bench_train.py: compile apart,
 
 from hdmpjax import registry
 from hdmpjax.rl.regression import fit_actors
-from hdmpjax.training.builder import build
+from hdmpjax.training.builder import build, pretrain_problems
 from hdmpjax.training.hrl_config import pretrain_settings
 from hdmpjax.training.pickplace import demonstration
 
@@ -37,9 +37,8 @@ def pretraining(cfg, variant: str):
     unroll = int(variant.removeprefix("one_loop_unroll")) if "unroll" in variant else 1
 
     def one_seed(key):
-        key_sub, key_meta, _ = jax.random.split(key, 3)
-        sub = (key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets)
-        meta = (key_meta, agent.meta.actor, targets.meta_inputs, targets.meta_targets)
+        key_sub, key_meta, _ = jax.random.split(key, 3)  # as make_run's init splits it
+        sub, meta = pretrain_problems(agent, targets, key_sub, key_meta)
         if variant == "two_loops":
             ((_, sub_losses),) = fit_actors([sub], cfg.pretrain_iters, **rates)
             ((_, meta_losses),) = fit_actors([meta], cfg.pretrain_iters, **rates)

@@ -91,6 +91,15 @@ def build(cfg: HRLConfig, demo: np.ndarray, hierarchical: bool, plant=None):
     return agent, targets
 
 
+def pretrain_problems(agent: HierarchicalAgent, targets, key_sub: Array, key_meta: Array) -> list:
+    """``fit_actors``' problems of pre-training (paper sec. III-A): the sub-actor onto the
+    options' forcing targets, the meta-actor onto the options' goals (``option_targets``)."""
+    return [
+        (key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets),
+        (key_meta, agent.meta.actor, targets.meta_inputs, targets.meta_targets),
+    ]
+
+
 class Run(NamedTuple):
     """What ``make_run`` builds: the agent and its compiled functions, all over seeds."""
 
@@ -147,10 +156,7 @@ def make_run(
         _, metrics, trainer = trainer_for(goal)
         key_sub, key_meta, key_init = jax.random.split(key, 3)
         if actors is None:  # pre-trained on the demo here
-            problems = [
-                (key_sub, agent.sub.actor, targets.sub_inputs, targets.sub_targets),
-                (key_meta, agent.meta.actor, targets.meta_inputs, targets.meta_targets),
-            ]  # both in one loop: on a GPU about half the time of one after the other
+            problems = pretrain_problems(agent, targets, key_sub, key_meta)  # in one loop
             (sub_actor, sub_losses), (meta_actor, meta_losses) = fit_actors(
                 problems, cfg.pretrain_iters, **pretrain_settings(cfg)
             )
