@@ -38,9 +38,10 @@ def fit_actor(
     (the network's own output scale), so that a dimension with large targets (a gripper's
     open/close forcing) does not take the fit from the others.
     """
-    rates = {"learning_rate": learning_rate, "eps": eps}
-    rates |= {"final_learning_rate": final_learning_rate, "standardized": standardized}
-    ((variables, losses),) = fit_actors([(key, actor, inputs, targets)], num_iters, **rates)
+    ((variables, losses),) = fit_actors(
+        [(key, actor, inputs, targets)], num_iters, learning_rate, eps, final_learning_rate,
+        standardized,
+    )  # fmt: skip
     return variables, losses
 
 
