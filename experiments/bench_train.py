@@ -26,10 +26,24 @@ from hdmpjax.training.builder import make_run, trainer_reward
 from hdmpjax.training.reach import ReachConfig
 
 
-def _setup(num_envs: int):
+def config(num_envs: int) -> ReachConfig:
+    """``improve``'s config for one seed at ``num_envs`` episodes per iteration, one iteration
+    per chunk, its sub-controller buffer grown to hold at least one iteration's transitions
+    (the default 200,000 holds 500 episodes of 400 steps: the batch 1024 row once stopped on
+    it)."""
     base = ReachConfig()
-    train = dataclasses.replace(base.train, num_envs=num_envs, iterations_per_chunk=1)
-    cfg = dataclasses.replace(base, seeds=1, pretrain_iters=200, train=train)
+    per_iteration = num_envs * base.task.num_steps
+    train = dataclasses.replace(
+        base.train,
+        num_envs=num_envs,
+        iterations_per_chunk=1,
+        sub_buffer=max(base.train.sub_buffer, per_iteration),
+    )
+    return dataclasses.replace(base, seeds=1, pretrain_iters=200, train=train)
+
+
+def _setup(num_envs: int):
+    cfg = config(num_envs)
     demo_full = ur3_demos.detour_reach(cfg.demo_seed)
     demo = np.asarray(demo_full.position)
     agent, init, chunk, _ = make_run(cfg, demo, True, make_plant(demo_full.orientation[0]))

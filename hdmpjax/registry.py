@@ -89,6 +89,7 @@ _PLOT = "hdmpjax.commands.plot"
 _PP = "hdmpjax.training.pickplace"
 _BB = "hdmpjax.training.blackbox"
 _EVAL = "hdmpjax.commands.evaluate"
+_BUFFER = "hdmpjax.training.hrl_config:check_buffer"
 EXPERIMENTS: dict[str, Experiment] = {
     e.name: e
     for e in (
@@ -99,6 +100,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "hdmpjax.training.runner:run_viapoint",
             f"{_PLOT}:plot_viapoint",
             demo="hdmpjax.demo.user:position_demo",
+            check=_BUFFER,
         ),
         Experiment(
             "improve",
@@ -107,6 +109,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "hdmpjax.training.reach:run_reach",
             f"{_PLOT}:plot_reach",
             demo="hdmpjax.demo.user:reach_demo",
+            check=_BUFFER,
         ),
         Experiment(
             "generalize",
@@ -115,6 +118,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "hdmpjax.training.generalize:run_generalize",
             f"{_PLOT}:plot_generalize",
             demo="hdmpjax.demo.user:reach_demo",
+            check=_BUFFER,
         ),
         Experiment(
             "pickplace",

@@ -53,6 +53,21 @@ def test_pretrain_bench_times_both_schedules_and_they_fit_alike(tmp_path):
     assert refused.returncode != 0 and "unknown variant 'x'" in refused.stderr
 
 
+def test_training_bench_holds_an_iteration_at_every_batch():
+    """``bench_train.config``: the fused-vs-loop rows' buffer takes one iteration's transitions
+    at the GPU batches too (1024 and 4096 episodes of 400 steps), the default where it already
+    does."""
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import bench_train
+
+    small, large = bench_train.config(8), bench_train.config(4096)
+    assert small.train.sub_buffer == 200_000 and small.train.num_envs == 8
+    for b in (1024, 4096):
+        cfg = bench_train.config(b)
+        assert cfg.train.sub_buffer >= b * cfg.task.num_steps and cfg.train.num_envs == b
+    assert large.train.sub_buffer == 4096 * 400
+
+
 def test_pickplace_train_bench_variants_change_only_what_they_name():
     """``bench_pickplace_train.config``: each variant's config differs from ``full`` where its
     name says (``short_solver``: the solver's 3 and line search's 4 iterations) and nowhere else

@@ -29,14 +29,25 @@ def test_generalize_to_an_unreachable_target_fails_before_writing_anything(tmp_p
     assert not out.exists()
 
 
-def test_a_sub_buffer_too_small_for_one_iteration_is_named_before_writing_anything(tmp_path):
+@pytest.mark.parametrize(
+    "experiment, sets",
+    [
+        ("pickplace", ["physics=False", "train.num_envs=4"]),
+        ("improve", ["train.num_envs=16"]),
+        ("viapoint", ["train.num_envs=64"]),
+    ],
+)
+def test_a_sub_buffer_too_small_for_one_iteration_is_named_before_writing_anything(
+    tmp_path, experiment, sets
+):
+    """Every HRL experiment names the two keys when one iteration's transitions (``num_envs``
+    x ``task.num_steps``: 5400 / 6400 / 6400) overflow the buffer, before a directory exists."""
     from hdmpjax import cli
 
     out = tmp_path / "run"
-    sets = ["physics=False", "train.num_envs=4", "train.sub_buffer=4000"]
-    args = [a for s in sets for a in ("--set", s)]
+    args = [a for s in [*sets, "train.sub_buffer=4000"] for a in ("--set", s)]
     with pytest.raises(SystemExit) as err:
-        cli.main(["train", "pickplace", *args, "--out", str(out)])
+        cli.main(["train", experiment, *args, "--out", str(out)])
     assert str(err.value.code).startswith("error: train.sub_buffer=4000 cannot take one iteration")
     assert not out.exists()
 

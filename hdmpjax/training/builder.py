@@ -23,7 +23,7 @@ from hdmpjax.rl.hierarchy_config import meta_actor_input, option_prior_scale
 from hdmpjax.rl.networks import Actor, make_critic, network_dtype
 from hdmpjax.rl.pretrain import option_targets
 from hdmpjax.rl.regression import fit_actors
-from hdmpjax.training.hrl_config import HRLConfig, pretrain_settings
+from hdmpjax.training.hrl_config import HRLConfig, check_buffer, pretrain_settings
 from hdmpjax.training.train import make_trainer
 
 
@@ -135,6 +135,7 @@ def make_run(
     with states stacked on a leading axis of p evaluate p policies in one program (their
     episodes step together, which on a GPU costs about what one policy's do).
     """
+    check_buffer(cfg)
     agent, targets = build(cfg, demo, hierarchical, plant)
     target = getattr(cfg.task, "target", None)
     goal = jnp.asarray(demo[-1] if target is None else target, jnp.float32)

@@ -81,6 +81,18 @@ class HRLConfig:
             raise ConfigError(f"pretrain_lr_end must be None or in {bound}, got {end!r}")
 
 
+def check_buffer(cfg: HRLConfig) -> None:
+    """``ValueError`` naming the keys when the sub-controller's replay buffer cannot hold one
+    iteration's transitions (``train.num_envs`` x ``task.num_steps`` per seed): checked before
+    a run directory is touched, instead of the replay write refusing it inside the compile."""
+    per_iteration = cfg.train.num_envs * cfg.task.num_steps
+    if per_iteration > cfg.train.sub_buffer:
+        raise ValueError(
+            f"train.sub_buffer={cfg.train.sub_buffer} cannot take one iteration's "
+            f"{per_iteration} transitions (train.num_envs x task.num_steps); raise it"
+        )
+
+
 def episodes_at_once(cfg: HRLConfig, lanes: int | None = None) -> int:
     """Episodes one training iteration steps together: every lane's (``cfg.seeds`` unless
     given) ``train.num_envs`` exploring episodes and its greedy one (``train.py``'s

@@ -24,6 +24,7 @@ from hdmpjax.geometry import path_length
 from hdmpjax.tasks.ur3_plant import UR3PosePlant
 from hdmpjax.training import checkpoint, rundir
 from hdmpjax.training.builder import make_run
+from hdmpjax.training.hrl_config import check_buffer
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace_config import (
     CASES,
@@ -79,12 +80,7 @@ def check_budget(cfg: PickPlaceConfig) -> None:
     directory is touched)."""
     if cfg.policy not in ("kept", "final"):
         raise ValueError(f"policy must be 'kept' or 'final', not {cfg.policy!r}")
-    per_iteration = cfg.train.num_envs * cfg.task.num_steps
-    if per_iteration > cfg.train.sub_buffer:
-        raise ValueError(
-            f"train.sub_buffer={cfg.train.sub_buffer} cannot take one iteration's "
-            f"{per_iteration} transitions (train.num_envs x task.num_steps); raise it"
-        )
+    check_buffer(cfg)
 
 
 def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray) -> PickPlaceRun:
