@@ -172,6 +172,50 @@ def test_time_limit_skips_a_chunk_that_would_end_past_it(tmp_path, capsys, monke
     assert not runner.over_budget(0.0, 1e9, 1e9)  # 0: no limit
 
 
+def test_checkpoints_every_few_chunks_and_always_the_last(tmp_path, capsys, monkeypatch):
+    """``train.checkpoint_every=2`` with one-iteration chunks saves after chunks 2, 4, ... and
+    after the chunk a run ends on: all 5 iterations done (steps 2, 4, 5), or a budget stopping
+    it after 3 (steps 2, 3), so no trained chunk is lost to the cadence. ``beside`` runs once,
+    in a thread, and is joined before ``train_chunks`` returns."""
+    import dataclasses
+    import threading
+    import types
+
+    from hdmpjax.training import checkpoint
+    from hdmpjax.training.logging import CSVLog
+    from hdmpjax.training.train import TrainConfig
+
+    now = [0.0]
+    monkeypatch.setattr(runner, "time", types.SimpleNamespace(time=lambda: now[0]))
+
+    def init(keys):
+        now[0] += 1.0
+        return {"w": jax.numpy.zeros((2, 3))}, {}, np.zeros((2, 4, 3))
+
+    def chunk(states):
+        now[0] += 2.0
+        return {"w": states["w"] + 1}, {"eval_return": -np.ones((2, 1))}
+
+    for limit, steps in ((0.0, [2, 4, 5]), (8.0, [2, 3])):
+        out = tmp_path / f"limit{limit:g}"
+        out.mkdir()
+        train = TrainConfig(
+            iterations=5, iterations_per_chunk=1, checkpoint_every=2, time_limit_s=limit
+        )
+        cfg = dataclasses.replace(ViaPointConfig(seeds=2), train=train)
+        seen = []
+
+        def beside(like, seen=seen):
+            seen.append((threading.current_thread() is threading.main_thread(), like["w"].shape))
+
+        log = CSVLog(out / "metrics.csv", tensorboard=False)
+        states, _, _ = runner.train_chunks(cfg, out, "hrl", init, chunk, log, False, (), beside)
+        folder = out / "checkpoints" / "hrl"
+        assert sorted(int(p.name) for p in folder.iterdir() if p.name.isdigit()) == steps
+        assert checkpoint.latest_step(folder) == steps[-1] == float(states["w"][0, 0])
+        assert seen == [(False, (2, 3))]  # once, off the main thread, with the states' shapes
+
+
 def test_a_summary_says_how_many_iterations_moved_the_actors(capsys):
     """``iterations`` is what the carry trained (a budget can stop a run early), and
     ``actor_iterations`` those past ``train.actor_delay``; with none, the run says that its

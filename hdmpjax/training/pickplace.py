@@ -132,7 +132,7 @@ def run_pickplace(cfg: PickPlaceConfig, out: Path, resume: bool = False, demo=No
     (report, first), before = kept, before[0]
     if cfg.policy == "kept":
         beside = {"final_iterate": summary_keys(final[0])}
-    else:  # the best checkpoint: what the kept policy is, at chunk granularity
+    else:  # the best checkpoint: what the kept policy is, at checkpoint granularity
         done = trained["iterations"]
         best = evaluate_best(cfg, out, evaluate, metrics_fn, states, final[0], done)
         beside = {"best_checkpoint": best}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import platform
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -55,12 +56,12 @@ def train_chunks(
     cfg, out: Path, name: str, init, chunk, log: CSVLog, resume: bool, shown, beside=None
 ):
     """The host loop of one agent: pre-training (its state checkpointed in
-    ``checkpoints/<name>_pretrained``), compiled chunks, CSV rows, a checkpoint after every chunk
-    ranked by its greedy return (``checkpoint.Checkpoints``: the last N and the best are kept).
-    The chunk compiles while the device pre-trains; ``beside(states)`` (the states' shapes), if
-    given, is host work done once while the device runs the first chunk (e.g. compiling the
-    evaluation), so the first chunk's time, which the budget extrapolates, is the longer of the
-    two.
+    ``checkpoints/<name>_pretrained``), compiled chunks, CSV rows, a checkpoint after every
+    ``train.checkpoint_every`` chunks and after the last, ranked by its greedy return
+    (``checkpoint.Checkpoints``: the last N and the best are kept). The chunk compiles while
+    the device pre-trains; ``beside(states)`` (the states' shapes), if given, is host work done
+    once in a thread while the device runs the chunks (e.g. compiling the evaluation), joined
+    before this returns.
 
     With ``resume`` the pre-trained state and the latest complete checkpoint are restored (no
     pre-training; no compile for an agent already done) and the rows logged after it are
@@ -118,7 +119,8 @@ def _train_chunks(cfg, out, name, init, chunk, log, resume, shown, beside, stop)
         chunk, compile_s = precompiled
         print(f"[{name}] training chunk compiled in {compile_s:.0f} s, beside pre-training",
               flush=True)  # fmt: skip
-    last_chunk_s = 0.0
+    last_chunk_s, unsaved, helper = 0.0, None, None
+    per_chunk, every = cfg.train.chunk_iterations, cfg.train.checkpoint_every
     with checkpoint.Checkpoints(directory, keep=cfg.train.keep_checkpoints) as saved:
         while done < cfg.train.total_iterations:
             if over_budget(cfg.train.time_limit_s, time.time() - started, last_chunk_s):
@@ -130,17 +132,26 @@ def _train_chunks(cfg, out, name, init, chunk, log, resume, shown, beside, stop)
                 break
             chunk_start = time.time()
             states, metrics = chunk(states)
-            if beside is not None and done == start_step:  # while the device runs the chunk
-                beside(like[0])  # a chunk's states keep their shapes
+            if beside is not None and done == start_step:  # while the device runs the chunks
+                helper = threading.Thread(target=beside, args=(like[0],), daemon=True)
+                helper.start()  # a chunk's states keep their shapes
             metrics = jax.device_get(metrics)
             last_chunk_s = time.time() - chunk_start
             log.write(name, done, metrics)
-            done += cfg.train.chunk_iterations
+            done += per_chunk
             # ranked by the greedy return (mean over seeds) measured in the chunk's last
             # iteration, i.e. of the policy one update before the one saved
-            saved.save(done, states, float(np.mean(metrics["eval_return"][:, -1])))
+            unsaved = (done, float(np.mean(metrics["eval_return"][:, -1])))
             progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
+            last = done >= cfg.train.total_iterations or stop.signum is not None
+            if last or (done // per_chunk) % every == 0:
+                saved.save(unsaved[0], states, unsaved[1])
+                unsaved = None
             stop.check(name, done, directory)
+        if unsaved is not None:  # the budget stopped it between checkpoints
+            saved.save(unsaved[0], states, unsaved[1])
+    if helper is not None:
+        helper.join()
     return states, pre_losses, pre_positions
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from hdmpjax.overrides import ConfigError
+from hdmpjax.overrides import ConfigError, added_key
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,6 +31,12 @@ class TrainConfig:
     """Capacity of the sub-controller replay buffer."""
     meta_buffer: int = 20_000
     """Capacity of the meta-controller replay buffer."""
+    checkpoint_every: int = added_key(1, since="2026-12-22")
+    """Chunks between checkpoints (1: after every chunk). The chunk a run ends on (its
+    iterations done, its budget or a signal stopping it) is always saved; a resume continues
+    from the last checkpoint and trains the chunks after it again, bit-identically. With
+    one-iteration chunks it lets a wall budget stop within an iteration of its limit without a
+    save per iteration."""
     keep_checkpoints: int = 3
     """Checkpoints kept (the newest); the best by greedy return is kept apart."""
     time_limit_s: float = 0.0
@@ -44,7 +50,7 @@ class TrainConfig:
 
     def __post_init__(self):
         positive = ("num_envs", "iterations", "iterations_per_chunk", "sub_buffer", "meta_buffer")
-        for name in (*positive, "keep_checkpoints"):
+        for name in (*positive, "keep_checkpoints", "checkpoint_every"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"train.{name} must be >= 1, got {getattr(self, name)}")
         for name in ("sub_updates", "meta_updates", "actor_delay", "time_limit_s"):
