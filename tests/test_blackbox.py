@@ -174,6 +174,8 @@ def test_eval_restores_a_searchs_mean_and_is_refused_while_the_run_is_owned(tmp_
     out = tmp_path / "pibb"
     cli.main(["train", "pickplace_pibb", "--out", str(out),
               *sum((["--set", s] for s in TINY), [])])  # fmt: skip
+    # done with its run, the train command gave up the lock (the process goes on)
+    assert not rundir.RunLock.holds(out) and (out / "run.lock").read_text() == ""
     summary = json.loads((out / "summary.json").read_text())
     cli.main(["eval", str(out), "--episodes", "2", "--seed", "10000", "--with-pretrained"])
     report = json.loads((out / "eval.json").read_text())

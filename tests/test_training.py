@@ -214,6 +214,9 @@ def test_checkpoints_every_few_chunks_and_always_the_last(tmp_path, capsys, monk
         assert sorted(int(p.name) for p in folder.iterdir() if p.name.isdigit()) == steps
         assert checkpoint.latest_step(folder) == steps[-1] == float(states["w"][0, 0])
         assert seen == [(False, (2, 3))]  # once, off the main thread, with the states' shapes
+    assert runner.Background(max, 2, 5).result() == 5
+    with pytest.raises(ZeroDivisionError):  # a thread's error is raised where it is awaited
+        runner.Background(lambda: 1 / 0).result()
 
 
 def test_a_summary_says_how_many_iterations_moved_the_actors(capsys):

@@ -90,6 +90,17 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"error: {err}")
     signals.Stop.install()  # SIGTERM / SIGINT from here on: finish the chunk, save, exit 143 / 130
     try:
+        _run(experiment, cfg, out, resume, demo, tiny)
+    finally:  # the run is done with (the process may go on: cli.main called from Python)
+        rundir.RunLock.release_held(out)
+
+
+def _run(experiment, cfg, out: Path, resume: bool, demo, tiny: bool) -> None:
+    """The run, its figures and its summary's key numbers printed; exits on what it names."""
+    from hdmpjax.robot.reach import UnreachableGoal
+    from hdmpjax.training import rundir, signals
+
+    try:
         summary = experiment.run(cfg, out, resume=resume, demo=demo)
     except signals.Interrupted as stop:
         print(f"{stop}; resume with: hdmpjax train --resume {out}", file=sys.stderr, flush=True)

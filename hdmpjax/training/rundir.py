@@ -78,9 +78,10 @@ def check_space(out: str | Path, bytes_per_checkpoint: int, checkpoints: int = 2
 
 
 class RunLock:
-    """``out/run.lock``: an exclusive ``flock`` held for the life of the process, and the
-    owner's ``{"pid", "host"}`` in the file for the message of a refused second process. The
-    lock file is never deleted (deleting a lock file others may have opened breaks ``flock``)."""
+    """``out/run.lock``: an exclusive ``flock`` held until the process ends or its command is
+    done with the run (``release_held``), and the owner's ``{"pid", "host"}`` in the file for
+    the message of a refused second process. The lock file is never deleted (deleting a lock
+    file others may have opened breaks ``flock``)."""
 
     _held: dict[Path, RunLock] = {}
 
@@ -146,6 +147,14 @@ class RunLock:
     def holds(cls, out: str | Path) -> bool:
         return (Path(out).absolute() / LOCK) in cls._held
 
+    @classmethod
+    def release_held(cls, out: str | Path) -> None:
+        """Drops this process's lock of ``out``, if it holds it: a command done with its run
+        (``hdmpjax train`` called in-process, then ``hdmpjax eval`` in another process)."""
+        held = cls._held.get(Path(out).absolute() / LOCK)
+        if held is not None:
+            held.release()
+
 
 def existing_run(out: Path) -> list[str]:
     """The files of ``RUN_FILES`` that ``out`` holds."""
@@ -203,11 +212,12 @@ def accept(
     added: Sequence[str] = (),
 ) -> None:
     """The gate of a run directory: not another run's (or, on resume, this config's run),
-    checked before anything in ``out`` is written; then the lock (held until the process ends,
-    refused while another process holds it), the check again under it, a writability probe, and
-    ``config.json`` (and ``run.json``: ``record``) written. On resume ``added`` names the keys
-    the saved config lacks (added to hdmpjax since it was written); config.json gains them.
-    Called again in the same process for the same ``out`` it only checks the config."""
+    checked before anything in ``out`` is written; then the lock (held until the process ends or
+    ``hdmpjax train`` is done with the run, refused while another process holds it), the check
+    again under it, a writability probe, and ``config.json`` (and ``run.json``: ``record``)
+    written. On resume ``added`` names the keys the saved config lacks (added to hdmpjax since
+    it was written); config.json gains them. Called again in the same process for the same
+    ``out`` it only checks the config."""
     out = Path(out)
     config = json.loads(json.dumps(config))  # tuples -> lists, as config.json reads back
     if RunLock.holds(out):

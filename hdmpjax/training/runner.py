@@ -58,10 +58,10 @@ def train_chunks(
     """The host loop of one agent: pre-training (its state checkpointed in
     ``checkpoints/<name>_pretrained``), compiled chunks, CSV rows, a checkpoint after every
     ``train.checkpoint_every`` chunks and after the last, ranked by its greedy return
-    (``checkpoint.Checkpoints``: the last N and the best are kept). The chunk compiles while
-    the device pre-trains; ``beside(states)`` (the states' shapes), if given, is host work done
-    once in a thread while the device runs the chunks (e.g. compiling the evaluation), joined
-    before this returns.
+    (``checkpoint.Checkpoints``: the last N and the best are kept). The chunk compiles in a
+    thread while ``init`` compiles and the device pre-trains; ``beside(states)`` (the states'
+    shapes), if given, is host work run once in a thread from the start (e.g. compiling the
+    evaluation), joined before this returns.
 
     With ``resume`` the pre-trained state and the latest complete checkpoint are restored (no
     pre-training; no compile for an agent already done) and the rows logged after it are
@@ -81,23 +81,32 @@ def _train_chunks(cfg, out, name, init, chunk, log, resume, shown, beside, stop)
     started = time.time()  # train.time_limit_s counts pre-training and compile too
     stop.check(name, 0, None)  # a signal during an earlier agent's evaluation
     keys = jax.random.split(jax.random.PRNGKey(cfg.seed), cfg.seeds)
-    root = out / "checkpoints"
-    directory, pretrained = root / name, root / f"{name}_pretrained"
     like = jax.eval_shape(init, keys)
     # before pre-training: room for the pre-trained state and the kept checkpoints
     rundir.check_space(out, checkpoint.nbytes(like[0]))
+    helper = Background(beside, like[0]) if beside is not None else None  # from now on
+    trained = _pretrain_and_train(
+        cfg, out, name, init, chunk, log, resume, shown, stop, started, keys, like
+    )
+    if helper is not None:
+        helper.result()  # done before the evaluation that follows needs it
+    return trained
+
+
+def _pretrain_and_train(cfg, out, name, init, chunk, log, resume, shown, stop, started, keys, like):
+    root = out / "checkpoints"
+    directory, pretrained = root / name, root / f"{name}_pretrained"
     if resume:
         for folder in (directory, pretrained):
             for path in checkpoint.clean_temporary(folder):
                 print(f"[{name}] removed {path}, left by a killed save", flush=True)
-    precompiled = None
+    precompiling = None
     if resume and checkpoint.latest_step(pretrained) is not None:
         states, pre_losses, pre_positions = checkpoint.restore(pretrained, like)
         print(f"[{name}] pre-trained state restored from {pretrained}", flush=True)
-    else:  # dispatched: the device pre-trains while the host compiles the chunk
-        pending = init(keys)
-        precompiled = compiled(chunk, like[0])
-        states, pre_losses, pre_positions = jax.block_until_ready(pending)
+    else:  # the chunk compiles in a thread while init compiles here and the device pre-trains
+        precompiling = Background(compiled, chunk, like[0])
+        states, pre_losses, pre_positions = jax.block_until_ready(init(keys))
         checkpoint.save(pretrained, 0, (states, pre_losses, pre_positions), keep=1)
         print(f"[{name}] pre-trained and initialised in {time.time() - started:.0f} s", flush=True)
     if cfg.train.budget_note():
@@ -111,15 +120,15 @@ def _train_chunks(cfg, out, name, init, chunk, log, resume, shown, beside, stop)
     if done >= cfg.train.total_iterations:
         print(f"[{name}] already trained ({done} iterations): not compiled again", flush=True)
         return states, pre_losses, pre_positions
-    progress, start_step = Progress(cfg.train.total_iterations, name), done
-    if precompiled is None:
+    progress = Progress(cfg.train.total_iterations, name)
+    if precompiling is None:
         chunk, compile_s = compiled(chunk, states)
         print(f"[{name}] training chunk compiled in {compile_s:.0f} s", flush=True)
     else:
-        chunk, compile_s = precompiled
+        chunk, compile_s = precompiling.result()
         print(f"[{name}] training chunk compiled in {compile_s:.0f} s, beside pre-training",
               flush=True)  # fmt: skip
-    last_chunk_s, unsaved, helper = 0.0, None, None
+    last_chunk_s, unsaved = 0.0, None
     per_chunk, every = cfg.train.chunk_iterations, cfg.train.checkpoint_every
     with checkpoint.Checkpoints(directory, keep=cfg.train.keep_checkpoints) as saved:
         while done < cfg.train.total_iterations:
@@ -132,9 +141,6 @@ def _train_chunks(cfg, out, name, init, chunk, log, resume, shown, beside, stop)
                 break
             chunk_start = time.time()
             states, metrics = chunk(states)
-            if beside is not None and done == start_step:  # while the device runs the chunks
-                helper = threading.Thread(target=beside, args=(like[0],), daemon=True)
-                helper.start()  # a chunk's states keep their shapes
             metrics = jax.device_get(metrics)
             last_chunk_s = time.time() - chunk_start
             log.write(name, done, metrics)
@@ -150,9 +156,31 @@ def _train_chunks(cfg, out, name, init, chunk, log, resume, shown, beside, stop)
             stop.check(name, done, directory)
         if unsaved is not None:  # the budget stopped it between checkpoints
             saved.save(unsaved[0], states, unsaved[1])
-    if helper is not None:
-        helper.join()
     return states, pre_losses, pre_positions
+
+
+class Background:
+    """``fn(*args)`` in a daemon thread from construction; ``result()`` joins it and returns
+    its value or raises its exception here. XLA's compile releases the GIL, so compiles in
+    threads overlap one another and the device's work (an XLA:CPU compile in a thread stalled
+    a Python loop in the main thread by at most 5 ms)."""
+
+    def __init__(self, fn, *args):
+        self._value, self._error = None, None
+        self._thread = threading.Thread(target=self._run, args=(fn, args), daemon=True)
+        self._thread.start()
+
+    def _run(self, fn, args) -> None:
+        try:
+            self._value = fn(*args)
+        except BaseException as error:  # noqa: BLE001 (raised again by result())
+            self._error = error
+
+    def result(self):
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._value
 
 
 def trained_iterations(states, actor_delay: int, name: str = "hrl") -> dict:
