@@ -77,7 +77,8 @@ train() {  # train NAME SECONDS MARGIN [--set ...]: one experiment under its bud
   pack "$name"; return $rc
 }
 # PARALLEL=1: the parts run at once on the one GPU (each gets 1/N of its memory); their XLA
-# compiles then overlap on the host's cores. Timings are then those of a shared GPU.
+# compiles then overlap on the host's cores. Timings are then those of a shared GPU: two
+# pick-and-place searches at once each ran at half its alone rate on an H100 (no gain).
 CONCURRENT=1
 if [ "${PARALLEL:-0}" = 1 ]; then
   CONCURRENT=$(printf '%s\n' "$@" | grep -vcx compare)  # compare runs after them, alone
