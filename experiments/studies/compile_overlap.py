@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import threading
 import time
 
@@ -56,7 +57,7 @@ def main() -> None:
         t.join()
     wall = time.perf_counter() - t0
     row = {"serial_s": serial, "serial_total_s": sum(serial.values()), "threads_s": together}
-    print(json.dumps({**row, "threads_wall_s": wall, "cpu_count": jax.local_device_count()}))
+    print(json.dumps({**row, "threads_wall_s": wall, "cpu_count": os.cpu_count()}))
 
 
 if __name__ == "__main__":

@@ -90,17 +90,6 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"error: {err}")
     signals.Stop.install()  # SIGTERM / SIGINT from here on: finish the chunk, save, exit 143 / 130
     try:
-        _run(experiment, cfg, out, resume, demo, tiny)
-    finally:  # the run is done with (the process may go on: cli.main called from Python)
-        rundir.RunLock.release_held(out)
-
-
-def _run(experiment, cfg, out: Path, resume: bool, demo, tiny: bool) -> None:
-    """The run, its figures and its summary's key numbers printed; exits on what it names."""
-    from hdmpjax.robot.reach import UnreachableGoal
-    from hdmpjax.training import rundir, signals
-
-    try:
         summary = experiment.run(cfg, out, resume=resume, demo=demo)
     except signals.Interrupted as stop:
         print(f"{stop}; resume with: hdmpjax train --resume {out}", file=sys.stderr, flush=True)
@@ -109,15 +98,18 @@ def _run(experiment, cfg, out: Path, resume: bool, demo, tiny: bool) -> None:
         sys.exit(f"error: {err}")
     except OSError as err:  # a full disk or a file system gone read-only mid-run
         sys.exit(f"error: {rundir.describe(err, out)}")
-    from hdmpjax.commands.plot import plot_run
+    else:
+        from hdmpjax.commands.plot import plot_run
 
-    figures = plot_run(out)
-    shown = ("hrl", "flat", "demo", "pretrained", "learned", "targets", "success_rate")
-    shown += ("demo_path_length_m", "learned_path_length_m", "pretrained_success")
-    print(json.dumps({k: summary[k] for k in shown if k in summary}, indent=1))
-    print(f"run directory: {out}\nfigures: {', '.join(map(str, figures))}")
-    if tiny:
-        print(tiny_note(experiment, done=True))
+        figures = plot_run(out)
+        shown = ("hrl", "flat", "demo", "pretrained", "learned", "targets", "success_rate")
+        shown += ("demo_path_length_m", "learned_path_length_m", "pretrained_success")
+        print(json.dumps({k: summary[k] for k in shown if k in summary}, indent=1))
+        print(f"run directory: {out}\nfigures: {', '.join(map(str, figures))}")
+        if tiny:
+            print(tiny_note(experiment, done=True))
+    finally:  # the run is done with (the process may go on: cli.main called from Python)
+        rundir.RunLock.release_held(out)
 
 
 SAFE_ON_RESUME = ("train.iterations", "train.time_limit_s")

@@ -149,12 +149,11 @@ def _pretrain_and_train(cfg, out, name, init, chunk, log, resume, shown, stop, s
             # iteration, i.e. of the policy one update before the one saved
             unsaved = (done, float(np.mean(metrics["eval_return"][:, -1])))
             progress.update(done, {k: float(np.mean(metrics[k][:, -1])) for k in shown})
-            last = done >= cfg.train.total_iterations or stop.signum is not None
-            if last or (done // per_chunk) % every == 0:
+            if stop.signum is not None or (done // per_chunk) % every == 0:
                 saved.save(unsaved[0], states, unsaved[1])
                 unsaved = None
             stop.check(name, done, directory)
-        if unsaved is not None:  # the budget stopped it between checkpoints
+        if unsaved is not None:  # the run ended (its iterations or its budget) between saves
             saved.save(unsaved[0], states, unsaved[1])
     return states, pre_losses, pre_positions
 
