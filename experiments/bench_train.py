@@ -71,10 +71,10 @@ def bench_fused(num_envs: int, repeats: int) -> dict:
     return _row("fused", cfg, num_envs, first - best, best)
 
 
-def bench_loop(num_envs: int, repeats: int) -> dict:
-    cfg, demo, agent, init, _ = _setup(num_envs)
-    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
-    ts = jax.tree_util.tree_map(lambda x: x[0], states)
+def loop_step(cfg: ReachConfig, demo: np.ndarray, agent, num_envs: int):
+    """The loop's jitted pieces of an episode: ``(start, step, scales, x0)``; ``step`` is one
+    control step of ``num_envs`` exploring lanes and one greedy lane (``scales`` (B + 1, K + 1),
+    the trainer's per-option noise scales), vmapped over the lanes."""
     reward_fn = trainer_reward(cfg, jax.numpy.asarray(demo[-1], jax.numpy.float32))
     x0 = jax.numpy.asarray(demo[0], jax.numpy.float32)
     start = jax.jit(jax.vmap(agent.start, in_axes=(None, 0)))
@@ -83,8 +83,16 @@ def bench_loop(num_envs: int, repeats: int) -> dict:
             lambda st, c, row, e: agent.step(st, reward_fn, e, c, row), in_axes=(None, 0, None, 0)
         )
     )
-    # the same work as the fused iteration: num_envs exploring lanes and one greedy lane
-    scales = jax.numpy.concatenate([jax.numpy.ones(num_envs), jax.numpy.zeros(1)])
+    width = len(agent.config.segment_ends) + 1
+    scales = jax.numpy.concatenate([jax.numpy.ones((num_envs, width)), jax.numpy.zeros((1, width))])
+    return start, step, scales, x0
+
+
+def bench_loop(num_envs: int, repeats: int) -> dict:
+    cfg, demo, agent, init, _ = _setup(num_envs)
+    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
+    ts = jax.tree_util.tree_map(lambda x: x[0], states)
+    start, step, scales, x0 = loop_step(cfg, demo, agent, num_envs)
     finish = jax.jit(jax.vmap(agent.finish, in_axes=(None, 0, 1)))
     add = jax.jit(replay.add)
     flat = jax.jit(lambda tree: jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), tree))

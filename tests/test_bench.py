@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 
@@ -84,3 +85,25 @@ def test_pickplace_train_bench_variants_change_only_what_they_name():
     assert bench.config(8, "bf16_networks").sub.network_dtype == "bfloat16"
     with pytest.raises(SystemExit, match="unknown variant 'fast'"):
         bench.config(8, "fast")
+
+
+def test_training_bench_loop_steps_the_trainers_agent():
+    """``bench_train.loop_step``: the Python loop's control step takes the trainer's per-option
+    noise scales and keeps every lane's carry (abstractly evaluated: the shapes, no physics run;
+    the loop once fell out of step with the agent's ``(B, K + 1)`` scales on the GPU)."""
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import bench_train
+
+    cfg, demo, agent, init, _ = bench_train._setup(2)
+    states = jax.eval_shape(init, jax.random.split(jax.random.PRNGKey(0), 1))[0]
+    agent_state = jax.tree_util.tree_map(
+        lambda x: jax.ShapeDtypeStruct(x.shape[1:], x.dtype), states.agent
+    )
+    start, step, scales, x0 = bench_train.loop_step(cfg, demo, agent, 2)
+    assert scales.shape == (3, len(agent.config.segment_ends) + 1)
+    carry = jax.eval_shape(start, x0, jax.random.split(jax.random.PRNGKey(1), 3))
+    row = tuple(np.asarray(r)[0] for r in agent.schedule())
+    after, _ = jax.eval_shape(step, agent_state, carry, row, scales)
+    assert jax.tree_util.tree_map(lambda a: a.shape, after) == jax.tree_util.tree_map(
+        lambda a: a.shape, carry
+    )
