@@ -12,7 +12,8 @@ Timing follows the mjx ``testspeed`` / diffrax habit: compile measured apart fro
 * ``profile`` (``--profile``): where an ``mjx.step`` spends its time, from the cumulative
   stages of ``mujoco/mjx/_src/forward.py`` timed as separate programs (``bench_profile.py``).
 
-Each ``--variant`` is a set of ``SceneConfig`` keys (``max_contact_points=16,solver_iterations=3``)
+Each ``--variant`` is a set of ``SceneConfig`` number keys
+(``max_contact_points=16,timestep=0.004``)
 plus ``precision=default|high|highest`` (the matmul precision the programs are traced under); the
 throughput levers. Usage: ``python experiments/bench_physics.py --out runs/bench_cpu.json
 --batches 1 4 16 64 --variant max_contact_points=16 max_contact_points=16,max_geom_pairs=8``.
@@ -149,13 +150,15 @@ def parse_variant(text: str) -> tuple[dict, str, int]:
             disable |= int(DISABLE[value])
         elif name in fields and fields[name] in ("int", int):
             keys[name] = int(value)
+        elif name in fields and fields[name] in ("float", float):
+            keys[name] = float(value)
         elif name == "impl":
             keys[name] = value
         else:
-            ints = [k for k, t in fields.items() if t in ("int", int)]
+            numbers = [k for k, t in fields.items() if t in ("int", int, "float", float)]
             raise SystemExit(
-                f"variant key {name!r} is not an int SceneConfig key ({ints}), impl, precision"
-                f" or disable={'|'.join(DISABLE)}"
+                f"variant key {name!r} is not a number SceneConfig key ({numbers}), impl,"
+                f" precision or disable={'|'.join(DISABLE)}"
             )
     return keys, precision, disable
 

@@ -10,7 +10,8 @@
 # second carries [.warp/part-ab] and runs the Warp parts. A Warp call writes Warp's compiled
 # kernels as $OUT/warp_kernels.tar.xz (when under 16 MB): copied to .warp/ and carried with
 # part-ab, it spares the next machine the first kernel build (~150 s on an H200).
-# The part compare (run last) draws runs/pickplace{,_pibb,_cmaes} in one plot.
+# The part compare (run last) draws runs/pickplace{,_pibb,_cmaes} in one plot, or the run
+# folders in COMPARE_RUNS (e.g. a committed docs/runs/h100/pickplace beside this call's searches).
 # Budgets: PP_SET / PP_TIME (pickplace), IMPROVE_SET / IMPROVE_TIME, GEN_SET / GEN_TIME,
 # TRAINBENCH_* and PHYS_* override the defaults below.
 set -u
@@ -88,7 +89,7 @@ run_part() {
   local part=$1
   case $part in
     physics) timeout ${PHYS_LIMIT:-200} python3 experiments/bench_physics.py --out "$OUT/bench_physics_gpu.json" \
-      --batches ${PHYS_BATCHES:-1024 4096 16384} --nstep 100 --nctrl 25 --repeats ${PHYS_REPEATS:-3} --c-batch 1024 --threads 16 ${PHYS_ARGS:-} \
+      --batches ${PHYS_BATCHES:-16384 4096} --nstep 100 --nctrl 25 --repeats ${PHYS_REPEATS:-3} --c-batch 1024 --threads 16 ${PHYS_ARGS:---max-contact-points 16} \
       > "$OUT/physics.log" 2>&1 ;;
     dmp) timeout 180 python3 experiments/benchmark.py --out "$OUT/bench_dmp_gpu.json" \
       --batches 1 64 1024 16384 65536 --peers > "$OUT/dmp.log" 2>&1 ;;
@@ -127,7 +128,7 @@ wait
 # compare: after the other parts, the case-1 runs under runs/ (this call's, or a warm machine's
 # earlier calls': runs/ is ignored, so it stays between calls) in one plot and one table.
 if printf '%s\n' "$@" | grep -qx compare; then
-  runs=$(ls -d runs/pickplace runs/pickplace_pibb runs/pickplace_cmaes 2>/dev/null)
+  runs=${COMPARE_RUNS:-$(ls -d runs/pickplace runs/pickplace_pibb runs/pickplace_cmaes 2>/dev/null)}
   python3 experiments/plot_compare.py $runs --out "$OUT/compare_case1.png" > "$OUT/compare.log" 2>&1
   echo "compare rc=$? ($(echo $runs))"
 fi

@@ -146,7 +146,8 @@ def test_contact_cap_sizes_the_mjx_contact_and_constraint_arrays():
 def test_pair_cap_and_solver_iterations_reach_the_model():
     """The broad-phase pair cap culls non-plane pairs per type group (4 kept of the 20
     capsule-box, 15 box-box and 8 box-mesh pairs: 158 -> 66 slots); the solver keys override
-    the MJCF's iterations; nonsense values are refused by name."""
+    the MJCF's iterations, ``timestep`` its step (and so the sub-steps per control step);
+    nonsense values are refused by name."""
     from mujoco import mjx
 
     env = UR3PickPlace(SceneConfig(max_geom_pairs=4, solver_iterations=3, ls_iterations=4))
@@ -154,6 +155,16 @@ def test_pair_cap_and_solver_iterations_reach_the_model():
     assert (env.mj_model.opt.iterations, env.mj_model.opt.ls_iterations) == (3, 4)
     default = UR3PickPlace().mj_model.opt
     assert (default.iterations, default.ls_iterations) == (5, 8)
+    halved = UR3PickPlace(SceneConfig(timestep=0.004))
+    assert (halved.mj_model.opt.timestep, halved.n_substeps) == (0.004, 2)
+    assert UR3PickPlace().n_substeps == 4
+    with pytest.raises(ValueError, match="timestep must be 0"):
+        UR3PickPlace(SceneConfig(timestep=-0.002))
+    with pytest.raises(
+        ValueError,
+        match=r"env.ctrl_dt 0.008 is not a multiple of the physics time step 0.003 \(env.timestep",
+    ):
+        UR3PickPlace(SceneConfig(timestep=0.003))
     with pytest.raises(ValueError, match="max_geom_pairs must be -1"):
         UR3PickPlace(SceneConfig(max_geom_pairs=-3))
     with pytest.raises(ValueError, match="solver_iterations must be 0"):

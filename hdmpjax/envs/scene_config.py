@@ -59,6 +59,9 @@ class SceneConfig:
     """Constraint solver iterations (0: the MJCF's 5)."""
     ls_iterations: int = 0
     """Line-search iterations (0: the MJCF's 8)."""
+    timestep: float = 0.0
+    """Physics time step [s] (0: the MJCF's 2 ms); ``ctrl_dt`` must be a multiple of it, the
+    quotient being the physics sub-steps per control step."""
 
 
 def default_config() -> SceneConfig:

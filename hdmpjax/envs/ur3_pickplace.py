@@ -85,6 +85,7 @@ def load_model(
     max_geom_pairs: int = -1,
     solver_iterations: int = 0,
     ls_iterations: int = 0,
+    timestep: float = 0.0,
 ) -> mujoco.MjModel:
     """The scene's MjModel with MJX's collision limits and the solver's iteration counts set.
 
@@ -93,7 +94,7 @@ def load_model(
     per condim group after narrow phase, the pair cap keeps, per pair of geom types, the pairs
     nearest by bounding sphere before it (MJX ``collision_driver``; planes are never culled).
     ``solver_iterations`` / ``ls_iterations`` >= 1 override ``<option iterations / ls_iterations>``
-    (0: the file's)."""
+    (0: the file's); ``timestep`` > 0 overrides ``<option timestep>``."""
     limits = {"max_contact_points": max_contact_points, "max_geom_pairs": max_geom_pairs}
     for name, value in limits.items():
         if value != -1 and value < 1:
@@ -112,6 +113,10 @@ def load_model(
         spec.option.iterations = solver_iterations
     if ls_iterations:
         spec.option.ls_iterations = ls_iterations
+    if timestep < 0:
+        raise ValueError(f"timestep must be 0 (the file's) or > 0: {timestep}")
+    if timestep:
+        spec.option.timestep = timestep
     return spec.compile()
 
 
@@ -139,6 +144,7 @@ class UR3PickPlace:
             max_geom_pairs=c.max_geom_pairs,
             solver_iterations=c.solver_iterations,
             ls_iterations=c.ls_iterations,
+            timestep=c.timestep,
         )
         self.mj_model = m
         if c.impl not in IMPLS:
@@ -153,7 +159,10 @@ class UR3PickPlace:
             self.mjx_model = _quiet_iteration_limit(self.mjx_model)
         self.n_substeps = int(round(self.config.ctrl_dt / m.opt.timestep))
         if abs(self.n_substeps * m.opt.timestep - self.config.ctrl_dt) > 1e-9:
-            raise ValueError(f"ctrl_dt {self.config.ctrl_dt} is not a multiple of {m.opt.timestep}")
+            raise ValueError(
+                f"env.ctrl_dt {self.config.ctrl_dt} is not a multiple of the physics time step"
+                f" {m.opt.timestep} (env.timestep, or the MJCF's when it is 0)"
+            )
         name2id = mujoco.mj_name2id
         self.tcp_site = name2id(m, mujoco.mjtObj.mjOBJ_SITE, "tcp")
         self.object_body = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
