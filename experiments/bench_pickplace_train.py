@@ -15,7 +15,9 @@ the constraint solver's iterations 5 -> 3 and its line search's 8 -> 4 (``env.so
 / ``env.ls_iterations``: MJX's line search is a ``scan`` of that many steps, each computed for
 every episode of a ``vmap``, its solver a ``while_loop`` of up to that many trips, run until
 every episode of the batch has converged), which kept the open-loop placement to 0.3 mm and the
-friction grasp on CPU (docs/BENCHMARKS.md, "Throughput levers, checked on CPU"). Device
+friction grasp on CPU (docs/BENCHMARKS.md, "Throughput levers, checked on CPU"); ``two_substeps``
+is another: a 4 ms physics step (``env.timestep``), 2 sub-steps per 8 ms control step instead of
+4 (docs/BENCHMARKS.md, "Two physics sub-steps per control step"). Device
 memory is the peak the allocator reports (GPU only). Pre-training is cut to 200 steps: it does
 not change the cost of an iteration (every array has a fixed shape).
 
@@ -44,6 +46,7 @@ from hdmpjax.training.pickplace import (
 
 VARIANTS = (
     "full", "no_updates", "no_physics", "bf16_networks", "default_precision", "short_solver",
+    "two_substeps",
 )  # fmt: skip
 
 
@@ -67,6 +70,8 @@ def config(num_envs: int, variant: str, base: PickPlaceConfig | None = None) -> 
     if variant == "short_solver":
         env = dataclasses.replace(base.env, solver_iterations=3, ls_iterations=4)
         base = dataclasses.replace(base, env=env)
+    if variant == "two_substeps":
+        base = dataclasses.replace(base, env=dataclasses.replace(base.env, timestep=0.004))
     if variant == "bf16_networks":
         base = dataclasses.replace(
             base,

@@ -71,8 +71,9 @@ def test_training_bench_holds_an_iteration_at_every_batch():
 
 def test_pickplace_train_bench_variants_change_only_what_they_name():
     """``bench_pickplace_train.config``: each variant's config differs from ``full`` where its
-    name says (``short_solver``: the solver's 3 and line search's 4 iterations) and nowhere else
-    that shapes the physics; an unknown variant is refused by name."""
+    name says (``short_solver``: the solver's 3 and line search's 4 iterations;
+    ``two_substeps``: a 4 ms physics step) and nowhere else that shapes the physics; an unknown
+    variant is refused by name."""
     sys.path.insert(0, str(ROOT / "experiments"))
     import bench_pickplace_train as bench
 
@@ -83,6 +84,10 @@ def test_pickplace_train_bench_variants_change_only_what_they_name():
     assert dataclasses.replace(short.env, solver_iterations=0, ls_iterations=0) == full.env
     assert short.train == full.train and short.physics and not bench.config(8, "no_physics").physics
     assert bench.config(8, "bf16_networks").sub.network_dtype == "bfloat16"
+    halved = bench.config(8, "two_substeps")
+    assert (
+        halved.env.timestep == 0.004 and dataclasses.replace(halved.env, timestep=0.0) == full.env
+    )
     with pytest.raises(SystemExit, match="unknown variant 'fast'"):
         bench.config(8, "fast")
 

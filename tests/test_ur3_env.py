@@ -74,6 +74,18 @@ def test_c_mujoco_playback_places_object_on_shelf(case):
     assert not r["shelf_contacts"].any()  # the demo clears the shelf's walls
 
 
+def test_two_physics_sub_steps_per_control_step_still_place_by_friction():
+    """The throughput lever ``env.timestep=0.004`` (2 sub-steps per 8 ms control step, half the
+    physics): the case-1 demo in C MuJoCo still grasps, carries and places the cylinder, a few
+    tenths of a millimetre less precisely than at the MJCF's 2 ms (measured 1.1 against 0.3 mm;
+    MJX at the trainer's contact cap: 1.2 against 0.4 mm)."""
+    env = UR3PickPlace(SceneConfig(object_pos=tuple(U.OBJECT_CASE1), timestep=0.004))
+    r = playback(env, _actions(U.pick_and_place(U.OBJECT_CASE1, yaw=U.CASE1_YAW)))
+    assert not r["nonfinite"] and r["object_upright"][-1] > 0.985
+    assert np.linalg.norm(r["object_pos"][-1] - U.PLACE_TARGET) < 3e-3
+    assert r["tcp_err"].max() <= 1e-3  # measured 0.59 mm
+
+
 def test_c_mujoco_playback_counts_the_arms_contacts_with_the_shelf(env):
     """The demo with its second half moved 6 cm to the right (-y, ramped in over 50 steps from
     55 % of the episode) drives the gripper into the shelf's right wall: measured 214 steps of
