@@ -67,3 +67,27 @@ def test_an_optional_key_takes_none_or_its_type_and_names_anything_else():
         registry.load("pickplace", ["pretrain_lr_end=fast"])
     with pytest.raises(ConfigError, match="env.object_pos must be tuple or None"):
         registry.load("pickplace", ["env.object_pos=3"])
+
+
+@pytest.mark.parametrize(
+    "experiment, key, message",
+    [
+        ("pickplace", "env.timestep=0.003", "env.ctrl_dt 0.008 is not a multiple of the physics"),
+        ("pickplace_pibb", "env.timestep=0.003", "env.ctrl_dt 0.008 is not a multiple"),
+        ("pickplace_cmaes", "env.impl=cuda", "env.impl must be one of ('jax', 'warp')"),
+        ("pickplace_case2", "env.max_contact_points=0", "max_contact_points must be -1"),
+    ],
+)
+def test_a_scene_no_env_can_have_is_named_before_writing_anything(
+    tmp_path, experiment, key, message
+):
+    """The pick-and-place experiments and their baselines build the scene's model (not the MJX
+    one) in their config check: a bad ``env`` key ends ``hdmpjax train`` with its name, no
+    traceback and no run directory."""
+    from hdmpjax import cli
+
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit) as err:
+        cli.main(["train", experiment, "--set", key, "--out", str(out)])
+    assert str(err.value.code).startswith(f"error: {message}")
+    assert not out.exists()

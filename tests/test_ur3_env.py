@@ -76,9 +76,9 @@ def test_c_mujoco_playback_places_object_on_shelf(case):
 
 def test_two_physics_sub_steps_per_control_step_still_place_by_friction():
     """The throughput lever ``env.timestep=0.004`` (2 sub-steps per 8 ms control step, half the
-    physics): the case-1 demo in C MuJoCo still grasps, carries and places the cylinder, a few
-    tenths of a millimetre less precisely than at the MJCF's 2 ms (measured 1.1 against 0.3 mm;
-    MJX at the trainer's contact cap: 1.2 against 0.4 mm)."""
+    physics): the case-1 demo in C MuJoCo still grasps, carries and places the cylinder, under
+    a millimetre less precisely than at the MJCF's 2 ms (measured 1.1 against 0.3 mm; MJX at
+    the trainer's contact cap: 1.2 against 0.4 mm)."""
     env = UR3PickPlace(SceneConfig(object_pos=tuple(U.OBJECT_CASE1), timestep=0.004))
     r = playback(env, _actions(U.pick_and_place(U.OBJECT_CASE1, yaw=U.CASE1_YAW)))
     assert not r["nonfinite"] and r["object_upright"][-1] > 0.985

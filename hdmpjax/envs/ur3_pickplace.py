@@ -131,6 +131,35 @@ def _quiet_iteration_limit(model: mjx.Model) -> mjx.Model:
     return model.replace(opt=opt.replace(_impl=opt._impl.replace(warn_overflow=warn)))
 
 
+def scene_model(c: SceneConfig) -> mujoco.MjModel:
+    """The MjModel of ``c`` (``load_model``), or a ``ValueError`` naming the ``env`` key that no
+    scene can have: a backend there is not, MJX-Warp buffers < 1, a control period that is not
+    a whole number of physics steps. Cheap (no MJX model): the trainers' config checks call it
+    before a run directory exists."""
+    m = load_model(
+        c.xml_path or str(MJCF_PATH),
+        max_contact_points=c.max_contact_points,
+        max_geom_pairs=c.max_geom_pairs,
+        solver_iterations=c.solver_iterations,
+        ls_iterations=c.ls_iterations,
+        timestep=c.timestep,
+    )
+    if c.impl not in IMPLS:
+        raise ValueError(f"env.impl must be one of {IMPLS}, got {c.impl!r}")
+    if c.impl == "warp" and min(c.warp_nconmax, c.warp_njmax, c.warp_worlds) < 1:
+        raise ValueError(
+            "env.warp_nconmax / env.warp_njmax / env.warp_worlds must be >= 1: "
+            f"{c.warp_nconmax} / {c.warp_njmax} / {c.warp_worlds}"
+        )
+    n_substeps = round(c.ctrl_dt / m.opt.timestep)
+    if n_substeps < 1 or abs(n_substeps * m.opt.timestep - c.ctrl_dt) > 1e-9:
+        raise ValueError(
+            f"env.ctrl_dt {c.ctrl_dt} is not a multiple of the physics time step"
+            f" {m.opt.timestep} (env.timestep, or the MJCF's when it is 0)"
+        )
+    return m
+
+
 class UR3PickPlace:
     """UR3 + parallel gripper + cylinder + shelf (mjcf/pickplace.xml) driven by end-effector
     references."""
@@ -138,31 +167,12 @@ class UR3PickPlace:
     def __init__(self, config: SceneConfig | None = None):
         self.config = config if config is not None else default_config()
         c = self.config
-        m = load_model(
-            c.xml_path or str(MJCF_PATH),
-            max_contact_points=c.max_contact_points,
-            max_geom_pairs=c.max_geom_pairs,
-            solver_iterations=c.solver_iterations,
-            ls_iterations=c.ls_iterations,
-            timestep=c.timestep,
-        )
+        m = scene_model(c)
         self.mj_model = m
-        if c.impl not in IMPLS:
-            raise ValueError(f"env.impl must be one of {IMPLS}, got {c.impl!r}")
-        if c.impl == "warp" and min(c.warp_nconmax, c.warp_njmax, c.warp_worlds) < 1:
-            raise ValueError(
-                "env.warp_nconmax / env.warp_njmax / env.warp_worlds must be >= 1: "
-                f"{c.warp_nconmax} / {c.warp_njmax} / {c.warp_worlds}"
-            )
         self.mjx_model = mjx.put_model(m, impl=c.impl)
         if c.impl == "warp":
             self.mjx_model = _quiet_iteration_limit(self.mjx_model)
-        self.n_substeps = int(round(self.config.ctrl_dt / m.opt.timestep))
-        if abs(self.n_substeps * m.opt.timestep - self.config.ctrl_dt) > 1e-9:
-            raise ValueError(
-                f"env.ctrl_dt {self.config.ctrl_dt} is not a multiple of the physics time step"
-                f" {m.opt.timestep} (env.timestep, or the MJCF's when it is 0)"
-            )
+        self.n_substeps = int(round(c.ctrl_dt / m.opt.timestep))
         name2id = mujoco.mj_name2id
         self.tcp_site = name2id(m, mujoco.mjtObj.mjOBJ_SITE, "tcp")
         self.object_body = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")

@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hdmpjax.envs.ur3_pickplace import UR3PickPlace
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace, scene_model
 from hdmpjax.geometry import path_length
 from hdmpjax.tasks.ur3_plant import UR3PosePlant
 from hdmpjax.training import checkpoint, rundir
@@ -54,6 +54,7 @@ __all__ = [
     "PickPlaceConfig",
     "PickPlaceRun",
     "check_budget",
+    "check_scene",
     "demonstration",
     "env_config",
     "make_pickplace",
@@ -74,13 +75,20 @@ class PickPlaceRun(NamedTuple):
     metrics_fn: Callable
 
 
+def check_scene(cfg: PickPlaceConfig) -> None:
+    """``ValueError`` naming the ``env`` key when no scene can have it (``scene_model``; checked
+    before the run directory is touched; the black-box baselines' check)."""
+    scene_model(env_config(cfg))
+
+
 def check_budget(cfg: PickPlaceConfig) -> None:
     """``ValueError`` naming the keys when the sub-controller's buffer cannot hold one
-    iteration's transitions, or ``policy`` is not one there is (checked before the run
-    directory is touched)."""
+    iteration's transitions, ``policy`` is not one there is, or the scene cannot be built
+    (checked before the run directory is touched)."""
     if cfg.policy not in ("kept", "final"):
         raise ValueError(f"policy must be 'kept' or 'final', not {cfg.policy!r}")
     check_buffer(cfg)
+    check_scene(cfg)
 
 
 def make_pickplace(cfg: PickPlaceConfig, demo: np.ndarray) -> PickPlaceRun:
