@@ -96,6 +96,6 @@ def test_every_package_is_installed_and_the_scene_ships_with_them():
     }
     assert found | {"hdmpjax.mjcf"} == set(project["packages"])
     assert project["package-dir"] == {"hdmpjax.mjcf": "mjcf"}
-    from hdmpjax.envs.ur3_pickplace import scene_path
+    from hdmpjax.envs.scene_model import scene_path
 
     assert scene_path().read_text().count("<include") == 1 and scene_path("ur3.xml").exists()

@@ -19,7 +19,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hdmpjax.envs.ur3_pickplace import UR3PickPlace, scene_model
+from hdmpjax.envs.scene_model import scene_model
+from hdmpjax.envs.ur3_pickplace import UR3PickPlace
 from hdmpjax.geometry import path_length
 from hdmpjax.tasks.ur3_plant import UR3PosePlant
 from hdmpjax.training import checkpoint, rundir
