@@ -4,8 +4,8 @@ Commands: ``train EXP`` (``--demo FILE``, ``--resume RUN``, ``--list``), ``eval 
 ``plot RUN``, ``render RUN``, ``export RUN``, ``fit DEMO`` and ``bench``. ``fit`` reads any
 demonstration file: hdmpjax CSV or NPZ (``hdmpjax.demo``) or a UR RTDE recording (recognised by
 its ``actual_TCP_pose_0`` column); ``export`` writes a pick-and-place or improve run's learned
-reference in those RTDE columns at 125 Hz. ``bench`` runs ``experiments/benchmark.py`` (a
-source checkout).
+reference in those RTDE columns at 125 Hz. ``bench [dmp|physics|pickplace|pretrain]`` runs
+the benchmark scripts of ``experiments/`` (a source checkout).
 """
 
 from __future__ import annotations
@@ -23,14 +23,29 @@ COMMANDS = {
     "plot": "hdmpjax.commands.plot",
 }
 """Subcommands that hand all their arguments to a module's ``main(argv)``."""
-BENCHMARK = Path(__file__).resolve().parents[1] / "experiments" / "benchmark.py"
+EXPERIMENTS_DIR = Path(__file__).resolve().parents[1] / "experiments"
+BENCH_SUITES = {
+    "dmp": "benchmark.py",
+    "physics": "bench_physics.py",
+    "pickplace": "bench_pickplace_train.py",
+    "pretrain": "bench_pretrain.py",
+}
+"""``hdmpjax bench SUITE ...``: the script of ``experiments/`` each suite runs (its own options
+after the name; ``hdmpjax bench SUITE --help``). Without a suite name: ``dmp`` (DMP rows and,
+with ``--train-batches``, the fused training step vs a Python loop)."""
 
 
 def _bench(argv: list[str]) -> None:
-    if not BENCHMARK.exists():
-        sys.exit(f"error: {BENCHMARK} not found; `bench` needs a source checkout of hdmpjax")
-    sys.argv = [str(BENCHMARK), *argv]
-    runpy.run_path(str(BENCHMARK), run_name="__main__")
+    suite = argv[0] if argv and not argv[0].startswith("-") else "dmp"
+    if suite not in BENCH_SUITES:
+        sys.exit(f"error: unknown bench suite {suite!r}; choose from {', '.join(BENCH_SUITES)}")
+    script = EXPERIMENTS_DIR / BENCH_SUITES[suite]
+    if not script.exists():
+        sys.exit(f"error: {script} not found; `bench` needs a source checkout of hdmpjax")
+    rest = argv[1:] if argv and argv[0] == suite else argv
+    sys.argv = [str(script), *rest]
+    sys.path.insert(0, str(EXPERIMENTS_DIR))  # the scripts import each other (bench_train)
+    runpy.run_path(str(script), run_name="__main__")
 
 
 def fit(args: argparse.Namespace) -> None:
@@ -127,7 +142,7 @@ def main(argv: list[str] | None = None) -> None:
     render.add_argument("rest", nargs=argparse.REMAINDER)
     plot = sub.add_parser("plot", help="redraw a run directory's figures")
     plot.add_argument("rest", nargs=argparse.REMAINDER)
-    bench = sub.add_parser("bench", help="run experiments/benchmark.py")
+    bench = sub.add_parser("bench", help="run a benchmark suite: dmp, physics, pickplace, pretrain")
     bench.add_argument("rest", nargs=argparse.REMAINDER)
     fit_p = sub.add_parser("fit", help="fit a DMP to a demonstration file, report the error")
     fit_p.add_argument("demo", type=Path)

@@ -34,3 +34,19 @@ def test_unknown_experiment_is_named(monkeypatch):
 def test_unknown_override_stops_before_compiling():
     with pytest.raises(SystemExit, match="unknown config key 'train.bogus'"):
         cli.main(["train", "viapoint", "--set", "train.bogus=1"])
+
+
+def test_bench_runs_each_suites_script_and_names_an_unknown_one(capsys, monkeypatch):
+    """``hdmpjax bench SUITE`` hands its options to that suite's script (``--help`` shows the
+    script's own description); a suite there is not is named with the ones there are."""
+    monkeypatch.setattr("sys.path", list(__import__("sys").path))  # the scripts' folder added
+    for suite, first_line in (
+        ("physics", "Physics and control throughput of the UR3 pick-place env"),
+        ("pickplace", "Pick-and-place training throughput against batch"),
+    ):
+        with pytest.raises(SystemExit) as done:
+            cli.main(["bench", suite, "--help"])
+        assert done.value.code == 0
+        assert first_line in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="unknown bench suite 'gpu'; choose from dmp, physics"):
+        cli.main(["bench", "gpu"])
