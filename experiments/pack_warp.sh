@@ -17,9 +17,10 @@ mkdir "$tmp/site" && (cd "$tmp/site" && python3 -m zipfile -e "$tmp"/warp_lang-*
 rm -rf "$tmp/site/warp/examples" "$tmp/site/warp/tests"
 [ "${WARP_CPU:-0}" = 1 ] || rm -f "$tmp/site/warp/bin/warp-clang.so"
 rm -rf .warp && mkdir .warp
-# Two parts: the first fits one call beside .whl/ (38 MB) and the working tree, the second the next.
+# Two parts: the first fits one call beside .whl/ (37 MiB) and the working tree (3.6 MiB), the
+# second (55.7 MiB) the next beside the tree: each call's 64 MiB holds the tree and its carry.
 tar -C "$tmp/site" -cf - . | xz -T0 -9 > "$tmp/warp.tar.xz"
-head -c 24M "$tmp/warp.tar.xz" > .warp/part-aa && tail -c +$((24 * 1048576 + 1)) "$tmp/warp.tar.xz" > .warp/part-ab
+head -c 20M "$tmp/warp.tar.xz" > .warp/part-aa && tail -c +$((20 * 1048576 + 1)) "$tmp/warp.tar.xz" > .warp/part-ab
 (cd .warp && sha256sum part-* > SHA256SUMS)
 rm -rf "$tmp"
 ls -l .warp
