@@ -253,3 +253,24 @@ def test_a_run_stopped_before_its_evaluation_still_plots_its_curves(tmp_path, ca
     assert "no final evaluation" in capsys.readouterr().out
     with pytest.raises(FileNotFoundError, match="neither a summary.json nor a metrics.csv"):
         plot.plot_run(tmp_path)
+
+
+def test_the_chunk_returns_the_state_it_takes_so_a_second_call_reuses_its_program():
+    """Every leaf of the training state leaves a chunk with the shape, dtype and weak type it
+    came in with: a ``jax.jit`` chunk called again on its own output is not traced and compiled
+    a second time (a weak-typed ``-inf`` once made the second call of the fused benchmark a
+    recompile, 84 s of its 98 on CPU)."""
+    from hdmpjax.demo.generators import viapoint_line
+    from hdmpjax.overrides import apply_overrides
+    from hdmpjax.training.builder import make_run
+    from hdmpjax.training.viapoint import ViaPointConfig
+
+    tiny = ["seeds=1", "pretrain_iters=2", "goal_copies=1", "train.num_envs=2",
+            "train.iterations=1", "train.sub_updates=2", "train.meta_updates=2"]  # fmt: skip
+    _, init, chunk, _ = make_run(
+        apply_overrides(ViaPointConfig(), tiny), viapoint_line(0).position, True
+    )
+    states = jax.eval_shape(init, jax.random.split(jax.random.PRNGKey(0), 1))[0]
+    after = jax.eval_shape(chunk, states)[0]
+    aval = lambda x: (x.shape, x.dtype, x.weak_type)  # noqa: E731
+    assert jax.tree_util.tree_map(aval, after) == jax.tree_util.tree_map(aval, states)

@@ -170,7 +170,10 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
             key=key,
             iteration=jnp.zeros((), jnp.int32),
             kept=KeptPolicy(
-                state.sub.actor, state.meta.actor, jnp.asarray(-jnp.inf), jnp.zeros((), jnp.int32)
+                state.sub.actor,
+                state.meta.actor,
+                jnp.asarray(-jnp.inf, jnp.float32),  # not weak-typed: as the chunk returns it
+                jnp.zeros((), jnp.int32),
             ),
         )
         return ts, pretrained
