@@ -149,15 +149,13 @@ class PickPlaceConfig(HRLConfig):
     """128 episodes per iteration and seed (5 seeds: 640 in one batch), at most 40 iterations,
     within 510 s of pre-training + compile + training, so that the whole run with its
     evaluation ends within 10 minutes on one GPU. Measured with physics in the loop
-    (docs/BENCHMARKS.md): ~12-14 s per iteration; on an H200 510 s held 25 iterations (path
-    1.231 m, 5.5 % shorter than the demo's, every seed above its pre-trained return, 160/160
-    placed; whole run 585 s); on an H100 in 5-iteration chunks 20 (pre-training 162 s, the
-    first chunk waiting 58 s on the evaluation's compile, the budget stopping it 26 s early;
-    path 1.244 m, whole run 525 s). So the chunk compiles while the device pre-trains, the
-    evaluation in a thread while it trains (``runner.train_chunks``), and a chunk is one
-    iteration (the budget stops within one; a checkpoint every 5). The meta buffer holds the last 5
-    iterations' option returns (64 meta episodes x 5 options each): Monte-Carlo returns of
-    older greedy policies go stale. The actors move from iteration 2
+    (docs/BENCHMARKS.md): ~12 s per iteration on an H100, where 510 s hold 31 iterations
+    (path 1.221 m, 6.3 % shorter than the demo's, every seed above its pre-trained return,
+    160/160 placed; whole run 539 s). The chunk compiles while the device pre-trains and the
+    evaluation in a thread while it trains (``runner.train_chunks``); a chunk is one iteration,
+    so the budget stops within one of its end (a checkpoint every 5). The meta buffer holds
+    the last 5 iterations' option returns (64 meta episodes x 5 options each): Monte-Carlo
+    returns of older greedy policies go stale. The actors move from iteration 2
     (the critics fitted on two iterations' data, the kept policy the floor): the goals move a
     few millimetres per iteration and a longer run keeps shortening the path (90 iterations:
     1.223 m, CPU), so each iteration counts; 2 instead of 5 gave +7.8 against +6.3 on 8 seeds

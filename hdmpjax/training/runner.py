@@ -162,7 +162,9 @@ class Background:
     """``fn(*args)`` in a daemon thread from construction; ``result()`` joins it and returns
     its value or raises its exception here. XLA's compile releases the GIL, so compiles in
     threads overlap one another and the device's work (an XLA:CPU compile in a thread stalled
-    a Python loop in the main thread by at most 5 ms)."""
+    a Python loop in the main thread by at most 5 ms). A daemon thread, not a
+    ``concurrent.futures`` worker: a run stopped by a signal exits without waiting for a compile
+    it no longer needs (an executor's threads are joined at exit)."""
 
     def __init__(self, fn, *args):
         self._value, self._error = None, None
