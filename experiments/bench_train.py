@@ -6,7 +6,9 @@ both controllers). *Fused*: one compiled call runs a training iteration: ``num_e
 and the greedy evaluation episode. *Loop*: the same agent stepping the same environment from
 Python, as a user might write it: one jitted (vmapped) control step per call, one jitted
 replay write and one jitted DDPG update per call, with the same greedy lane in the batch.
-Compile time is reported apart.
+Compile time is reported apart. Both share one config, pre-training and initial state per
+batch; ``overrides`` (``--set KEY=VALUE`` of ``benchmark.py``) change ``improve``'s config
+first, e.g. ``env.impl=warp`` (both step MJX-Warp, its contact buffer sized for the batch).
 ``python experiments/benchmark.py --train-batches 4 16`` runs it (with the DMP rows).
 """
 
@@ -20,18 +22,21 @@ import jax
 import numpy as np
 
 from hdmpjax.demo import ur3_demos
+from hdmpjax.envs import UR3PickPlace, for_batch
+from hdmpjax.overrides import apply_overrides
 from hdmpjax.rl import replay
 from hdmpjax.tasks.ur3_plant import make_plant
 from hdmpjax.training.builder import make_run, trainer_reward
+from hdmpjax.training.hrl_config import episodes_at_once
 from hdmpjax.training.reach import ReachConfig
 
 
-def config(num_envs: int) -> ReachConfig:
+def config(num_envs: int, overrides: tuple[str, ...] = ()) -> ReachConfig:
     """``improve``'s config for one seed at ``num_envs`` episodes per iteration, one iteration
     per chunk, its sub-controller buffer grown to hold at least one iteration's transitions
     (the default 200,000 holds 500 episodes of 400 steps: the batch 1024 row once stopped on
-    it)."""
-    base = ReachConfig()
+    it), after ``overrides`` (``KEY=VALUE``, as ``--set`` takes them)."""
+    base = apply_overrides(ReachConfig(), list(overrides))
     per_iteration = num_envs * base.task.num_steps
     train = dataclasses.replace(
         base.train,
@@ -42,11 +47,15 @@ def config(num_envs: int) -> ReachConfig:
     return dataclasses.replace(base, seeds=1, pretrain_iters=200, train=train)
 
 
-def _setup(num_envs: int):
-    cfg = config(num_envs)
+def _setup(num_envs: int, overrides: tuple[str, ...] = ()):
+    """``(cfg, demo, agent, init, chunk)`` of one seed; the plant is ``run_reach``'s
+    (``cfg.env``, MJX-Warp's buffer sized for the iteration's episodes)."""
+    cfg = config(num_envs, overrides)
     demo_full = ur3_demos.detour_reach(cfg.demo_seed)
     demo = np.asarray(demo_full.position)
-    agent, init, chunk, _ = make_run(cfg, demo, True, make_plant(demo_full.orientation[0]))
+    env = UR3PickPlace(for_batch(cfg.env, episodes_at_once(cfg)))
+    plant = make_plant(demo_full.orientation[0], env=env)
+    agent, init, chunk, _ = make_run(cfg, demo, True, plant)
     return cfg, demo, agent, init, chunk
 
 
@@ -64,11 +73,11 @@ def time_chunk(chunk, states, repeats: int):
     return first, best, metrics
 
 
-def bench_fused(num_envs: int, repeats: int) -> dict:
-    cfg, _, _, init, chunk = _setup(num_envs)
-    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
+def bench_fused(setup, states, repeats: int) -> dict:
+    """The fused row; ``chunk`` donates ``states``, so this row runs after the loop's."""
+    cfg, _, _, _, chunk = setup
     first, best, _ = time_chunk(chunk, states, repeats)
-    return _row("fused", cfg, num_envs, first - best, best)
+    return _row("fused", cfg, cfg.train.num_envs, first - best, best)
 
 
 def loop_step(cfg: ReachConfig, demo: np.ndarray, agent, num_envs: int):
@@ -88,9 +97,9 @@ def loop_step(cfg: ReachConfig, demo: np.ndarray, agent, num_envs: int):
     return start, step, scales, x0
 
 
-def bench_loop(num_envs: int, repeats: int) -> dict:
-    cfg, demo, agent, init, _ = _setup(num_envs)
-    states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
+def bench_loop(setup, states, repeats: int) -> dict:
+    cfg, demo, agent, _, _ = setup
+    num_envs = cfg.train.num_envs
     ts = jax.tree_util.tree_map(lambda x: x[0], states)
     start, step, scales, x0 = loop_step(cfg, demo, agent, num_envs)
     finish = jax.jit(jax.vmap(agent.finish, in_axes=(None, 0, 1)))
@@ -149,16 +158,29 @@ def _row(kind: str, cfg, num_envs: int, compile_s: float, run_s: float) -> dict:
         "episodes_per_s": num_envs / run_s,
         "control_steps_per_s": num_envs * cfg.task.num_steps / run_s,
         "updates_per_s": updates / run_s,
+        "impl": cfg.env.impl,
     }
     print(json.dumps(row), flush=True)
     return row
 
 
-def bench_training(batches: list[int], repeats: int = 2) -> list[dict]:
-    """Fused and loop rows per batch size, with the loop/fused time ratio on the fused rows."""
+def bench_training(
+    batches: list[int], repeats: int = 2, overrides: tuple[str, ...] = (), on_row=None
+) -> list[dict]:
+    """Loop and fused rows per batch size, both from one pre-training and initial state, with
+    the loop/fused time ratio on the fused rows; ``on_row(rows)`` after each row (the caller
+    writes what it has: a part's time limit then keeps the rows it reached)."""
     rows = []
     for b in batches:
-        fused, loop = bench_fused(b, repeats), bench_loop(b, repeats)
+        setup = _setup(b, overrides)
+        states, _, _ = setup[3](jax.random.split(jax.random.PRNGKey(0), 1))
+        loop = bench_loop(setup, states, repeats)
+        rows.append(loop)
+        if on_row:
+            on_row(rows)
+        fused = bench_fused(setup, states, repeats)
         fused["speedup_vs_python_loop"] = loop["iteration_s"] / fused["iteration_s"]
-        rows += [fused, loop]
+        rows.append(fused)
+        if on_row:
+            on_row(rows)
     return rows

@@ -179,6 +179,13 @@ def main() -> None:
         default=[],
         help="also time the whole UR3 training iteration, fused vs a Python loop (bench_train.py)",
     )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change the training rows' improve config (e.g. env.impl=warp)",
+    )
     parser.add_argument("--skip-dmp", action="store_true")
     parser.add_argument(
         "--peers",
@@ -200,13 +207,20 @@ def main() -> None:
         from bench_peers import bench_peers
 
         rows += bench_peers(max(args.batches))
+
+    def write(more: list[dict]) -> None:
+        if args.out:
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            results = {"environment": env, "overrides": args.set, "results": rows + more}
+            args.out.write_text(json.dumps(results, indent=2))
+
+    write([])
     if args.train_batches:
         from bench_train import bench_training
 
-        rows += bench_training(args.train_batches)
+        rows += bench_training(args.train_batches, overrides=tuple(args.set), on_row=write)
+    write([])
     if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps({"environment": env, "results": rows}, indent=2))
         print(f"wrote {args.out}")
 
 

@@ -64,3 +64,17 @@ def test_warp_contact_buffer_holds_the_whole_batch():
     assert int(nacon[0]) < env.config.warp_nconmax * env.config.warp_worlds
     np.testing.assert_allclose(object_pos[:, 2], object_pos[0, 2], atol=1e-5)
     assert abs(object_pos[0, 2] - env.config.object_pos[2]) < 1e-3, object_pos[0]
+
+
+def test_warp_warns_of_overflows_and_not_of_the_solvers_chosen_bounds():
+    """MJX-Warp prints a line per step whose solver or line search stops at its iteration
+    bound (the MJCF's 5 and 8, where MJX-JAX and C MuJoCo stop silently): a training run's log
+    once held thousands. The env keeps the overflow warnings (dropped contacts or rows change
+    the physics) and drops those two."""
+    from mujoco.mjx.third_party.mujoco_warp import OverflowType
+
+    warn = OverflowType(
+        int(UR3PickPlace(SceneConfig(impl="warp")).mjx_model.opt._impl.warn_overflow)
+    )
+    assert not warn & (OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS)
+    assert warn & OverflowType.NARROWPHASE and warn & OverflowType.NEFC

@@ -70,13 +70,15 @@ def load_model(
 
 
 def quiet_iteration_limit(model: mjx.Model) -> mjx.Model:
-    """MJX-Warp prints a warning each step whose solver stops at ``<option iterations>``; the
-    MJCF's 5 are a chosen bound (MJX-JAX and C MuJoCo stop there silently), so that one is
-    dropped. Buffer overflows (contacts, constraint rows) still warn."""
+    """MJX-Warp prints a warning each step whose solver stops at ``<option iterations>`` or
+    whose line search stops at ``ls_iterations``; the MJCF's 5 and 8 are chosen bounds (MJX-JAX
+    and C MuJoCo stop there silently), so those two are dropped. Buffer overflows (contacts,
+    constraint rows) still warn."""
     from mujoco.mjx.third_party.mujoco_warp import OverflowType
 
     opt = model.opt
-    warn = int(opt._impl.warn_overflow) & ~int(OverflowType.ITERATIONS)
+    limits = OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS
+    warn = int(opt._impl.warn_overflow) & ~int(limits)
     return model.replace(opt=opt.replace(_impl=opt._impl.replace(warn_overflow=warn)))
 
 
