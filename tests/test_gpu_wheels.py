@@ -49,7 +49,7 @@ def test_every_dependency_off_the_image_is_packed_at_its_pin():
 
 def test_gpu_run_imports_every_packed_dependency_first():
     script = (ROOT / "experiments" / "gpu_run.sh").read_text()
-    check = re.search(r'python3 -c "import ([^"]+)"', script)
+    check = re.search(r'python3 -c "import ([^"]+)" 2>"\$OUT/imports.log"', script)
     assert check is not None, "gpu_run.sh has no import check"
     modules = {m.strip() for m in check.group(1).split(",")}
     assert script.index(check.group(0)) < script.index("run_part()")
