@@ -68,8 +68,8 @@ def test_warp_contact_buffer_holds_the_whole_batch():
 
 def test_warp_warns_of_overflows_and_not_of_the_solvers_chosen_bounds():
     """MJX-Warp prints a line per step whose solver or line search stops at its iteration
-    bound (the MJCF's 5 and 8, where MJX-JAX and C MuJoCo stop silently): a training run's log
-    once held thousands. The env keeps the overflow warnings (dropped contacts or rows change
+    bound (the MJCF's 5 and 8, where MJX-JAX and C MuJoCo stop silently), which fills a long
+    run's log. The env keeps the overflow warnings (dropped contacts or rows change
     the physics) and drops those two."""
     from mujoco.mjx.third_party.mujoco_warp import OverflowType
 
