@@ -173,7 +173,8 @@ def bench_training(
     rows = []
     for b in batches:
         setup = _setup(b, overrides)
-        states, _, _ = setup[3](jax.random.split(jax.random.PRNGKey(0), 1))
+        init = setup[3]
+        states, _, _ = init(jax.random.split(jax.random.PRNGKey(0), 1))
         loop = bench_loop(setup, states, repeats)
         rows.append(loop)
         if on_row:

@@ -51,6 +51,8 @@ def load_model(
     for name, value in (("solver_iterations", solver_iterations), ("ls_iterations", ls_iterations)):
         if value < 0:
             raise ValueError(f"{name} must be 0 (the file's) or >= 1: {value}")
+    if timestep < 0:
+        raise ValueError(f"timestep must be 0 (the file's) or > 0: {timestep}")
     spec = mujoco.MjSpec.from_file(xml_path)
     for numeric in list(spec.numerics):
         if numeric.name in limits and limits[numeric.name] != -1:
@@ -62,8 +64,6 @@ def load_model(
         spec.option.iterations = solver_iterations
     if ls_iterations:
         spec.option.ls_iterations = ls_iterations
-    if timestep < 0:
-        raise ValueError(f"timestep must be 0 (the file's) or > 0: {timestep}")
     if timestep:
         spec.option.timestep = timestep
     return spec.compile()
