@@ -141,7 +141,7 @@ def parse_variant(text: str) -> tuple[dict, str, int]:
     matmul precision, MuJoCo disable flags: ``contact`` drops collision and contact rows,
     ``constraint`` every constraint, for the ablation rows of the profile)."""
     fields = {f.name: f.type for f in dataclasses.fields(SceneConfig)}
-    keys, precision, disable = {}, "highest", 0
+    keys, precision, disable = {"impl": "jax"}, "highest", 0  # MJX-JAX unless impl= says
     for item in filter(None, text.split(",")):
         name, _, value = item.partition("=")
         if name == "precision":

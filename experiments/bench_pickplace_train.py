@@ -36,6 +36,7 @@ import numpy as np
 from bench_train import time_chunk  # experiments/bench_train.py: compile apart, best of repeats
 
 from hdmpjax.envs import UR3PickPlace
+from hdmpjax.envs.scene_config import resolve_scenes
 from hdmpjax.overrides import apply_overrides
 from hdmpjax.training.pickplace import (
     PickPlaceConfig,
@@ -134,7 +135,7 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = p.parse_args()
-    base = apply_overrides(PickPlaceConfig(), args.set)
+    base = resolve_scenes(apply_overrides(PickPlaceConfig(), args.set))
     dev = jax.devices()[0]
     result = {"device_kind": dev.device_kind, "jax": jax.__version__, "set": args.set, "rows": []}
     for b in args.batches:

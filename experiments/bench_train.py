@@ -23,6 +23,7 @@ import numpy as np
 
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs import UR3PickPlace, for_batch
+from hdmpjax.envs.scene_config import resolve_scenes
 from hdmpjax.overrides import apply_overrides
 from hdmpjax.rl import replay
 from hdmpjax.tasks.ur3_plant import make_plant
@@ -36,7 +37,7 @@ def config(num_envs: int, overrides: tuple[str, ...] = ()) -> ReachConfig:
     per chunk, its sub-controller buffer grown to hold at least one iteration's transitions
     (the default 200,000 holds 500 episodes of 400 steps: the batch 1024 row once stopped on
     it), after ``overrides`` (``KEY=VALUE``, as ``--set`` takes them)."""
-    base = apply_overrides(ReachConfig(), list(overrides))
+    base = resolve_scenes(apply_overrides(ReachConfig(), list(overrides)))
     per_iteration = num_envs * base.task.num_steps
     train = dataclasses.replace(
         base.train,

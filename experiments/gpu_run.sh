@@ -10,6 +10,9 @@
 # second carries [.warp/part-ab] and runs the Warp parts. A Warp call writes Warp's compiled
 # kernels as $OUT/warp_kernels.tar.xz (when under 16 MB): copied to .warp/ and carried with
 # part-ab, it spares the next machine the first kernel build (~150 s on an H200).
+# Once warp-lang is unpacked the training parts step MJX-Warp (env.impl=auto, the GPU default;
+# gpu.txt says whether it is): PP_SET / TRAINBENCH_ARGS / PPTRAIN_ARGS="--set env.impl=jax" for
+# MJX-JAX. The bench_physics parts name their backend per --variant (MJX-JAX unless impl=warp).
 # The part compare (run last) draws runs/pickplace{,_pibb,_cmaes} in one plot, or the run
 # folders in COMPARE_RUNS (e.g. a committed docs/runs/h100/pickplace beside this call's searches).
 # Budgets: PP_SET / PP_TIME (pickplace), IMPROVE_SET / IMPROVE_TIME, GEN_SET / GEN_TIME,

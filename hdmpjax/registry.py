@@ -182,8 +182,12 @@ def get(name: str) -> Experiment:
 
 def load(name: str, overrides: Sequence[str] = ()):
     """``(experiment, config)``: the default config of ``name`` with ``key=value`` overrides
-    applied (``hdmpjax.overrides``; an unknown key is a ``ConfigError`` naming it)."""
+    applied (``hdmpjax.overrides``; an unknown key is a ``ConfigError`` naming it) and every
+    scene's ``impl="auto"`` resolved to the MJX backend it runs on here, so that a run's
+    config.json names the backend it ran on (``envs.scene_config.resolve_scenes``)."""
+    from hdmpjax.envs.scene_config import resolve_scenes
     from hdmpjax.overrides import apply_overrides
 
     experiment = get(name)
-    return experiment, apply_overrides(experiment.make_config(), list(overrides))
+    cfg = apply_overrides(experiment.make_config(), list(overrides))
+    return experiment, resolve_scenes(cfg)

@@ -74,7 +74,7 @@ def test_an_optional_key_takes_none_or_its_type_and_names_anything_else():
     [
         ("pickplace", "env.timestep=0.003", "env.ctrl_dt 0.008 is not a multiple of the physics"),
         ("pickplace_pibb", "env.timestep=0.003", "env.ctrl_dt 0.008 is not a multiple"),
-        ("pickplace_cmaes", "env.impl=cuda", "env.impl must be one of ('jax', 'warp')"),
+        ("pickplace_cmaes", "env.impl=cuda", "env.impl must be one of ('auto', 'jax', 'warp')"),
         ("pickplace_case2", "env.max_contact_points=0", "max_contact_points must be -1"),
     ],
 )

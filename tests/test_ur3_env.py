@@ -181,7 +181,7 @@ def test_pair_cap_and_solver_iterations_reach_the_model():
         UR3PickPlace(SceneConfig(max_geom_pairs=-3))
     with pytest.raises(ValueError, match="solver_iterations must be 0"):
         UR3PickPlace(SceneConfig(solver_iterations=-1))
-    with pytest.raises(ValueError, match=r"env.impl must be one of \('jax', 'warp'\)"):
+    with pytest.raises(ValueError, match=r"env.impl must be one of \('auto', 'jax', 'warp'\)"):
         UR3PickPlace(SceneConfig(impl="cuda"))
     with pytest.raises(ValueError, match="env.warp_worlds must be >= 1: 32 / 0 / 1"):
         UR3PickPlace(SceneConfig(impl="warp", warp_njmax=0))

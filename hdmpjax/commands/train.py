@@ -75,6 +75,8 @@ def main(argv: list[str] | None = None) -> None:
             out = args.out or Path("runs") / f"{experiment.name}-{time.strftime('%Y%m%d-%H%M%S')}"
             resume, added = False, []
         experiment.check_config(cfg)
+        if (note := backend_note(cfg, on_cpu())) is not None:
+            print(note, flush=True)
         runner.prepare_run_dir(cfg, out, resume, record, added)  # the gate: nothing written before
         if record and "demo" in record:
             runs.copy_demo(args.demo, out, record["demo"])
@@ -151,6 +153,23 @@ def tiny_note(experiment: registry.Experiment, done: bool) -> str:
         f"note: no GPU found, so {what} the tiny CPU preset of {experiment.name} ({sets}): "
         "it shows the pipeline end to end and its numbers mean nothing; the real run wants a GPU"
     )
+
+
+def backend_note(cfg, cpu: bool) -> str | None:
+    """A line naming the MJX backend the run's scene steps on (None for a run without one), with
+    the install that makes a GPU run faster when it steps MJX-JAX for want of warp-lang."""
+    from hdmpjax.envs.scene_config import SceneConfig, warp_installed
+
+    env = getattr(cfg, "env", None)
+    if not isinstance(env, SceneConfig):
+        return None
+    line = f"physics: MJX-{'Warp' if env.impl == 'warp' else 'JAX'} (env.impl={env.impl})"
+    if env.impl == "jax" and not cpu and not warp_installed():
+        line += (
+            "; on a GPU MJX-Warp trains pickplace ~2.4x faster: pip install -e '.[warp]' "
+            "(env.impl=auto then picks it)"
+        )
+    return line
 
 
 def on_cpu() -> bool:

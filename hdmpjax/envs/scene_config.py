@@ -5,8 +5,9 @@ experiments as ``env``. The environment itself: ``envs.ur3_pickplace``."""
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 
-IMPLS = ("jax", "warp")
+IMPLS = ("auto", "jax", "warp")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,11 +32,12 @@ class SceneConfig:
     """Object centre within this distance [m] of place_target (and upright) counts as placed."""
     upright_cos: float = 0.985
     """cos(tilt) above which the object counts as upright (≈ 10°)."""
-    impl: str = "jax"
-    """MJX backend: ``"jax"`` (XLA, any device) or ``"warp"`` (MuJoCo Warp through MJX: CUDA
+    impl: str = "auto"
+    """MJX backend: ``"jax"`` (XLA, any device), ``"warp"`` (MuJoCo Warp through MJX: CUDA
     GPUs, or the CPU through Warp's own clang; needs ``pip install -e ".[warp]"``; float32, its
     contact and constraint buffers fixed by ``warp_nconmax`` / ``warp_njmax``;
-    docs/PHYSICS.md)."""
+    docs/PHYSICS.md) or ``"auto"``: ``"warp"`` on a GPU where warp-lang is installed, else
+    ``"jax"`` (``auto_impl``; resolved once, before a run writes its config.json)."""
     warp_nconmax: int = 32
     """MJX-Warp only: contact slots per episode."""
     warp_worlds: int = 1
@@ -69,10 +71,51 @@ def default_config() -> SceneConfig:
     return SceneConfig()
 
 
+def warp_installed() -> bool:
+    """Whether MuJoCo Warp can run: ``mujoco.mjx`` bundles ``mujoco_warp``, which needs the
+    ``warp`` package (warp-lang, the ``warp`` extra). Looked up, not imported."""
+    return importlib.util.find_spec("warp") is not None
+
+
+def auto_impl(backend: str, warp_available: bool) -> str:
+    """The backend that ``impl="auto"`` runs on JAX's default ``backend`` (``"cpu"``,
+    ``"gpu"``, ...): MJX-Warp on a GPU that has it (one H100, case 1 of the defaults: 40
+    training iterations in 215 s against MJX-JAX's 31 in 422 s, the same 160/160 placements),
+    MJX-JAX everywhere else (on the CPU Warp's kernels are the slower: a tiny run 643 s against
+    490 s). docs/BENCHMARKS.md has both."""
+    return "warp" if backend == "gpu" and warp_available else "jax"
+
+
+def resolve_impl(config: SceneConfig) -> SceneConfig:
+    """``config`` with ``impl="auto"`` replaced by the backend it runs on here (``auto_impl``
+    of ``jax.default_backend()``); any other ``impl`` unchanged."""
+    if config.impl != "auto":
+        return config
+    import jax
+
+    return dataclasses.replace(config, impl=auto_impl(jax.default_backend(), warp_installed()))
+
+
+def resolve_scenes(cfg):
+    """``cfg`` (a frozen dataclass: an experiment's config) with each ``SceneConfig`` in it, at
+    any depth, resolved (``resolve_impl``); anything else returned as it is."""
+    if isinstance(cfg, SceneConfig):
+        return resolve_impl(cfg)
+    if not dataclasses.is_dataclass(cfg) or isinstance(cfg, type):
+        return cfg
+    changed = {}
+    for field in dataclasses.fields(cfg):
+        value = getattr(cfg, field.name)
+        if (resolved := resolve_scenes(value)) is not value:
+            changed[field.name] = resolved
+    return dataclasses.replace(cfg, **changed) if changed else cfg
+
+
 def for_batch(config: SceneConfig, episodes: int) -> SceneConfig:
-    """``config`` with MJX-Warp's shared contact buffer sized for ``episodes`` stepped at once
-    (never smaller than ``config.warp_worlds``); unchanged for MJX-JAX, whose buffers are per
-    episode."""
+    """``config`` (``impl`` resolved) with MJX-Warp's shared contact buffer sized for
+    ``episodes`` stepped at once (never smaller than ``config.warp_worlds``); unchanged for
+    MJX-JAX, whose buffers are per episode."""
+    config = resolve_impl(config)
     if config.impl != "warp" or episodes <= config.warp_worlds:
         return config
     return dataclasses.replace(config, warp_worlds=int(episodes))

@@ -10,7 +10,7 @@ from pathlib import Path
 import mujoco
 
 from hdmpjax.envs._mjx import mjx
-from hdmpjax.envs.scene_config import IMPLS, SceneConfig
+from hdmpjax.envs.scene_config import IMPLS, SceneConfig, warp_installed
 
 
 def scene_path(name: str = "pickplace.xml") -> Path:
@@ -84,9 +84,9 @@ def quiet_iteration_limit(model: mjx.Model) -> mjx.Model:
 
 def scene_model(c: SceneConfig) -> mujoco.MjModel:
     """The MjModel of ``c`` (``load_model``), or a ``ValueError`` naming the ``env`` key that no
-    scene can have: a backend there is not, MJX-Warp buffers < 1, a control period that is not
-    a whole number of physics steps. Cheap (no MJX model): the trainers' config checks call it
-    before a run directory exists."""
+    scene can have: a backend there is not (or MJX-Warp without warp-lang), MJX-Warp buffers
+    < 1, a control period that is not a whole number of physics steps. Cheap (no MJX model):
+    the trainers' config checks call it before a run directory exists."""
     m = load_model(
         c.xml_path or str(MJCF_PATH),
         max_contact_points=c.max_contact_points,
@@ -101,6 +101,11 @@ def scene_model(c: SceneConfig) -> mujoco.MjModel:
         raise ValueError(
             "env.warp_nconmax / env.warp_njmax / env.warp_worlds must be >= 1: "
             f"{c.warp_nconmax} / {c.warp_njmax} / {c.warp_worlds}"
+        )
+    if c.impl == "warp" and not warp_installed():
+        raise ValueError(
+            "env.impl=warp needs MuJoCo Warp's warp-lang, which is not installed: "
+            "pip install -e '.[warp]', or env.impl=jax / auto"
         )
     n_substeps = round(c.ctrl_dt / m.opt.timestep)
     if n_substeps < 1 or abs(n_substeps * m.opt.timestep - c.ctrl_dt) > 1e-9:

@@ -25,7 +25,7 @@ import numpy as np
 from flax import struct
 
 from hdmpjax.envs._mjx import mjx
-from hdmpjax.envs.scene_config import SceneConfig, default_config
+from hdmpjax.envs.scene_config import SceneConfig, default_config, resolve_impl
 from hdmpjax.envs.scene_model import quiet_iteration_limit, scene_model
 from hdmpjax.robot import kinematics
 from hdmpjax.typing import Array, Float
@@ -68,7 +68,7 @@ class UR3PickPlace:
     references."""
 
     def __init__(self, config: SceneConfig | None = None):
-        self.config = config if config is not None else default_config()
+        self.config = resolve_impl(config if config is not None else default_config())
         c = self.config
         m = scene_model(c)
         self.mj_model = m

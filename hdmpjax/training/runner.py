@@ -12,6 +12,7 @@ import jax
 import numpy as np
 
 from hdmpjax.demo.generators import viapoint_line
+from hdmpjax.envs.scene_config import resolve_scenes
 from hdmpjax.geometry import path_length
 from hdmpjax.overrides import to_dict
 from hdmpjax.training import checkpoint, rundir
@@ -48,8 +49,9 @@ def prepare_run_dir(
     """``rundir.accept``: refuses a directory in use or holding another run (on resume: one
     written with another config than ``cfg``, but for the ``added`` keys its config.json lacks)
     before writing anything in it, takes its lock, and writes ``config.json`` (and ``run.json``
-    from ``record``)."""
-    rundir.accept(out, to_dict(cfg), resume, record, added)
+    from ``record``), every scene's ``impl="auto"`` written as the backend it resolves to here
+    (``envs.scene_config.resolve_scenes``)."""
+    rundir.accept(out, to_dict(resolve_scenes(cfg)), resume, record, added)
 
 
 def train_chunks(
