@@ -1,4 +1,5 @@
-"""Physics and control throughput of the UR3 pick-place env (MJX-JAX) vs batch size + C baseline.
+"""Physics and control throughput of the UR3 pick-place env (MJX-JAX, or MJX-Warp for a
+``--variant`` with ``impl=warp``) vs batch size + C baseline.
 
 Timing follows the mjx ``testspeed`` / diffrax habit: compile measured apart from run time
 (``jax.jit(f).lower(...).compile()``), then the min over ``--repeats`` runs with

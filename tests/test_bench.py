@@ -92,6 +92,22 @@ def test_pickplace_train_bench_variants_change_only_what_they_name():
         bench.config(8, "fast")
 
 
+def test_physics_bench_variants_step_mjx_jax_unless_they_name_warp():
+    """``bench_physics.parse_variant``: a variant's backend is MJX-JAX, not the device's
+    ``auto`` choice, so that its rows beside an ``impl=warp`` one compare the two backends."""
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import bench_physics
+
+    keys, precision, disable = bench_physics.parse_variant("max_contact_points=16")
+    assert keys == {"impl": "jax", "max_contact_points": 16} and precision == "highest"
+    assert bench_physics.parse_variant("impl=warp,timestep=0.004")[0] == {
+        "impl": "warp",
+        "timestep": 0.004,
+    }
+    with pytest.raises(SystemExit, match="variant key 'fast' is not"):
+        bench_physics.parse_variant("fast=1")
+
+
 def test_training_bench_loop_steps_the_trainers_agent():
     """``bench_train.loop_step``: the Python loop's control step takes the trainer's per-option
     noise scales and keeps every lane's carry (abstractly evaluated: the shapes, no physics run;
