@@ -13,6 +13,7 @@ from test_pickplace import CPU  # the case-1 run's tiny budget
 
 from hdmpjax import cli
 from hdmpjax.demo import ur3_demos
+from hdmpjax.envs.scene_config import warp_installed
 from hdmpjax.tasks.pickplace import PickPlaceTask
 
 
@@ -57,4 +58,17 @@ def test_tiny_pickplace_case2_run_goes_to_the_moved_object(tmp_path, capsys):
     cli.main(["eval", str(out), "--episodes", "1", "--policy", "final", "--with-pretrained"])
     final = json.loads((out / "eval.json").read_text())
     assert final["return"] == pytest.approx(summary["final_iterate"]["return"])
+    # a run trained on MJX-Warp (a GPU's env.impl=auto), evaluated where warp-lang is missing:
+    # refused with the way out, then evaluated on MJX-JAX by --impl jax
+    config = json.loads((out / "config.json").read_text())
+    assert config["env"]["impl"] == "jax"  # resolved on this CPU, not "auto"
+    (out / "config.json").write_text(
+        json.dumps({**config, "env": {**config["env"], "impl": "warp"}})
+    )
+    if not warp_installed():
+        with pytest.raises(SystemExit, match=r"trained on MJX-Warp .* --impl jax"):
+            cli.main(["eval", str(out), "--episodes", "1"])
+    cli.main(["eval", str(out), "--episodes", "1", "--impl", "jax", "--out", "eval_jax.json"])
+    on_jax = json.loads((out / "eval_jax.json").read_text())
+    assert on_jax["impl"] == "jax" and on_jax["return"] == pytest.approx(report["return"])
     assert final["pretrained"]["return"] == pytest.approx(summary["pretrained_eval"]["return"])

@@ -1,12 +1,15 @@
 """``hdmpjax eval RUN [--episodes N] [--seed S] [--checkpoint best] [--policy final] [--physics]
-[--with-pretrained]``: a trained pick-and-place run's greedy policy on new episodes (new object
-start noise), written to ``RUN/eval.json`` (``eval_physics.json`` with ``--physics``; ``--out``
-names another file, so evaluations on other episode seeds do not overwrite each other).
+[--with-pretrained] [--impl jax]``: a trained pick-and-place run's greedy policy on new
+episodes (new object start noise), written to ``RUN/eval.json`` (``eval_physics.json`` with
+``--physics``; ``--out`` names another file, so evaluations on other episode seeds do not
+overwrite each other).
 
 ``--physics`` evaluates a run trained with ``physics=False`` (the fast CPU study) with the UR3 in
 MJX: the policy is chosen as the run chose it (without physics), then tracked by the arm,
 grasping by friction; success is measured. ``--with-pretrained`` adds, on the same episodes,
 the policy the run started from (``pretrained``: the paired comparison of the summary).
+``--impl`` steps the physics on another MJX backend than the run's ``env.impl`` (a run trained on
+MJX-Warp on a GPU, evaluated where warp-lang is not installed: ``--impl jax``).
 
 What is evaluated, by experiment: ``pickplace`` / ``pickplace_case2`` (HRL) the kept actors (best
 greedy return in training, the last ones checked as the run checked them) or with ``--policy
@@ -56,6 +59,12 @@ def _parser() -> argparse.ArgumentParser:
         "--with-pretrained",
         action="store_true",
         help="also the policy the run started from on the same episodes",
+    )
+    parser.add_argument(
+        "--impl",
+        choices=("jax", "warp"),
+        default=None,
+        help="the MJX backend the evaluation steps (default: the run's env.impl)",
     )
     parser.add_argument(
         "--out",
@@ -133,6 +142,25 @@ def evaluate_search(run: Path, run_cfg, cfg, demo, args) -> dict:
     return report
 
 
+def _on_backend(run: Path, run_cfg, impl: str | None):
+    """``run_cfg`` with its scene stepped on ``impl`` (None: the run's own ``env.impl``); exits
+    naming the install, or ``--impl jax``, when the run's backend is MJX-Warp and warp-lang is
+    not installed here (the two backends agree to 0.2 mm on the demo, docs/PHYSICS.md)."""
+    from hdmpjax.envs.scene_config import warp_installed
+
+    env = getattr(run_cfg, "env", None)
+    if env is None:
+        return run_cfg
+    if impl is not None:
+        return dataclasses.replace(run_cfg, env=dataclasses.replace(env, impl=impl))
+    if env.impl == "warp" and not warp_installed():
+        sys.exit(
+            f"error: {run} was trained on MJX-Warp (env.impl=warp) and warp-lang is not "
+            "installed here: pip install -e '.[warp]', or evaluate it on MJX-JAX with --impl jax"
+        )
+    return run_cfg
+
+
 def main(argv: list[str] | None = None) -> None:
     args = _parser().parse_args(argv)
     from hdmpjax import registry
@@ -148,6 +176,7 @@ def main(argv: list[str] | None = None) -> None:
             f"error: eval restores pick-and-place runs; a {experiment.name} run's final greedy "
             f"evaluation is in its summary.json (deterministic episodes: a re-run repeats it)"
         )
+    run_cfg = _on_backend(args.run, run_cfg, args.impl)
     if args.episodes < 1:
         sys.exit(f"error: --episodes must be >= 1, got {args.episodes}")
     out = _report_path(args, args.physics and not run_cfg.physics)
@@ -170,6 +199,8 @@ def main(argv: list[str] | None = None) -> None:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         sys.exit(f"error: the checkpoint in {args.run} does not fit its config: {first}")
     report.update(seed=args.seed, checkpoint=args.checkpoint, physics=cfg.physics)
+    if hasattr(cfg, "env"):
+        report["impl"] = cfg.env.impl
     rundir.write_json(out, report)  # atomic: a crash keeps the old one
     print(json.dumps(report, indent=1))
     print(f"wrote {out}")
