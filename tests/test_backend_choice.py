@@ -1,6 +1,7 @@
 """``env.impl="auto"``, the default: MJX-Warp on a GPU that has warp-lang, MJX-JAX elsewhere,
 resolved before a run writes its config.json, so that the file names the backend it ran on."""
 
+import dataclasses
 import json
 
 import pytest
@@ -43,6 +44,15 @@ def test_the_backend_is_named_and_a_gpu_without_warp_is_told_how_to_get_it():
     else:
         assert "pip install -e '.[warp]'" in on_gpu
     assert backend_note(registry.load("viapoint")[1], cpu=True) is None
+
+
+def test_a_first_warp_run_is_told_of_the_kernel_build(tmp_path, monkeypatch):
+    cfg = registry.load("pickplace", ["env.impl=jax"])[1]
+    warp = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, impl="warp"))
+    monkeypatch.setenv("WARP_CACHE_PATH", str(tmp_path / "cache"))
+    assert "builds its kernels at first use" in backend_note(warp, cpu=False)
+    (tmp_path / "cache" / "1.18.0").mkdir(parents=True)
+    assert backend_note(warp, cpu=False) == "physics: MJX-Warp (env.impl=warp)"
 
 
 @pytest.mark.skipif(warp_installed(), reason="warp-lang is installed here")

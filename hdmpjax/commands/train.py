@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -157,13 +158,20 @@ def tiny_note(experiment: registry.Experiment, done: bool) -> str:
 
 def backend_note(cfg, cpu: bool) -> str | None:
     """A line naming the MJX backend the run's scene steps on (None for a run without one), with
-    the install that makes a GPU run faster when it steps MJX-JAX for want of warp-lang."""
+    the install that makes a GPU run faster when it steps MJX-JAX for want of warp-lang, or the
+    wait for MuJoCo Warp's first kernel build when its cache is empty."""
     from hdmpjax.envs.scene_config import SceneConfig, warp_installed
 
     env = getattr(cfg, "env", None)
     if not isinstance(env, SceneConfig):
         return None
     line = f"physics: MJX-{'Warp' if env.impl == 'warp' else 'JAX'} (env.impl={env.impl})"
+    user_cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    cache = Path(os.environ.get("WARP_CACHE_PATH") or user_cache / "warp")  # Warp's own order
+    if env.impl == "warp" and not (cache.is_dir() and any(cache.iterdir())):
+        line += (
+            f"; MuJoCo Warp builds its kernels at first use (~2.5 min on an H100; kept in {cache})"
+        )
     if env.impl == "jax" and not cpu and not warp_installed():
         line += (
             "; on a GPU MJX-Warp trains pickplace ~2.4x faster: pip install -e '.[warp]' "
