@@ -105,7 +105,7 @@ def scene_model(c: SceneConfig) -> mujoco.MjModel:
     if c.impl == "warp" and not warp_installed():
         raise ValueError(
             "env.impl=warp needs MuJoCo Warp's warp-lang, which is not installed: "
-            "pip install -e '.[warp]', or env.impl=jax / auto"
+            "pip install -e '.[warp]' (a new run may step MJX-JAX instead: --set env.impl=jax)"
         )
     n_substeps = round(c.ctrl_dt / m.opt.timestep)
     if n_substeps < 1 or abs(n_substeps * m.opt.timestep - c.ctrl_dt) > 1e-9:
