@@ -97,18 +97,14 @@ def resolve_impl(config: SceneConfig) -> SceneConfig:
 
 
 def resolve_scenes(cfg):
-    """``cfg`` (a frozen dataclass: an experiment's config) with each ``SceneConfig`` in it, at
-    any depth, resolved (``resolve_impl``); anything else returned as it is."""
+    """``cfg`` (an experiment's config, its scene at ``cfg.env``; or a ``SceneConfig``) with the
+    scene's ``impl`` resolved (``resolve_impl``); a config without a scene as it is."""
     if isinstance(cfg, SceneConfig):
         return resolve_impl(cfg)
-    if not dataclasses.is_dataclass(cfg) or isinstance(cfg, type):
+    env = getattr(cfg, "env", None)
+    if not isinstance(env, SceneConfig) or env.impl != "auto":
         return cfg
-    changed = {}
-    for field in dataclasses.fields(cfg):
-        value = getattr(cfg, field.name)
-        if (resolved := resolve_scenes(value)) is not value:
-            changed[field.name] = resolved
-    return dataclasses.replace(cfg, **changed) if changed else cfg
+    return dataclasses.replace(cfg, env=resolve_impl(env))
 
 
 def for_batch(config: SceneConfig, episodes: int) -> SceneConfig:
