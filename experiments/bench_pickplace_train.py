@@ -17,7 +17,9 @@ every episode of a ``vmap``, its solver a ``while_loop`` of up to that many trip
 every episode of the batch has converged), which kept the open-loop placement to 0.3 mm and the
 friction grasp on CPU (docs/BENCHMARKS.md, "Throughput levers, checked on CPU"); ``two_substeps``
 is another: a 4 ms physics step (``env.timestep``), 2 sub-steps per 8 ms control step instead of
-4 (docs/BENCHMARKS.md, "Two physics sub-steps per control step"). Device
+4 (docs/BENCHMARKS.md, "Two physics sub-steps per control step"). Variants join with ``+``:
+``no_physics+bf16_networks`` times a lever on the part of the iteration it acts on (the
+networks and updates, ~2 % of a physics iteration on MJX-Warp). Device
 memory is the peak the allocator reports (GPU only). Pre-training is cut to 200 steps: it does
 not change the cost of an iteration (every array has a fixed shape).
 
@@ -51,9 +53,19 @@ VARIANTS = (
 )  # fmt: skip
 
 
+def parts(variant: str) -> set[str]:
+    """The variants that ``variant`` joins with ``+``, each checked by name."""
+    names = set(variant.split("+"))
+    for name in sorted(names):
+        if name not in VARIANTS:
+            raise SystemExit(f"unknown variant {name!r}; choose from {VARIANTS}, joined by '+'")
+    return names
+
+
 def config(num_envs: int, variant: str, base: PickPlaceConfig | None = None) -> PickPlaceConfig:
     """The ``pickplace`` defaults at ``num_envs`` episodes per iteration, one seed, buffers
-    sized for one iteration at least, under ``variant``."""
+    sized for one iteration at least, under ``variant`` (``+`` joins several)."""
+    names = parts(variant)
     base = PickPlaceConfig() if base is None else base
     per_iteration = num_envs * base.task.num_steps
     train = dataclasses.replace(
@@ -64,23 +76,21 @@ def config(num_envs: int, variant: str, base: PickPlaceConfig | None = None) -> 
         sub_buffer=max(base.train.sub_buffer, per_iteration),
         meta_buffer=max(base.train.meta_buffer, num_envs * 5),
     )
-    if variant == "no_updates":
+    if "no_updates" in names:
         train = dataclasses.replace(train, sub_updates=1, meta_updates=1)
-    elif variant not in VARIANTS:
-        raise SystemExit(f"unknown variant {variant!r}; choose from {VARIANTS}")
-    if variant == "short_solver":
+    if "short_solver" in names:
         env = dataclasses.replace(base.env, solver_iterations=3, ls_iterations=4)
         base = dataclasses.replace(base, env=env)
-    if variant == "two_substeps":
+    if "two_substeps" in names:
         base = dataclasses.replace(base, env=dataclasses.replace(base.env, timestep=0.004))
-    if variant == "bf16_networks":
+    if "bf16_networks" in names:
         base = dataclasses.replace(
             base,
             sub=dataclasses.replace(base.sub, network_dtype="bfloat16"),
             meta=dataclasses.replace(base.meta, network_dtype="bfloat16"),
         )
     return dataclasses.replace(
-        base, seeds=1, pretrain_iters=200, train=train, physics=variant != "no_physics"
+        base, seeds=1, pretrain_iters=200, train=train, physics="no_physics" not in names
     )
 
 
@@ -97,7 +107,7 @@ def bench_iteration(
     (of ``base``, the defaults if None)."""
     cfg = config(num_envs, variant, base)
     precision = jax.config.jax_default_matmul_precision  # the process's (None: XLA's default)
-    if variant == "default_precision":
+    if "default_precision" in parts(variant):
         precision = "default"
     with jax.default_matmul_precision(precision):  # traced (and compiled) under it
         _, init, chunk, _, _ = make_pickplace(cfg, demonstration(cfg))
@@ -131,10 +141,12 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", required=True)
     p.add_argument("--batches", type=int, nargs="+", default=[1280, 4096])
-    p.add_argument("--variants", nargs="+", default=["full"], choices=VARIANTS)
+    p.add_argument("--variants", nargs="+", default=["full"], help=f"of {VARIANTS}, '+' joins")
     p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = p.parse_args()
+    for variant in args.variants:
+        parts(variant)  # every name checked before the first row compiles
     base = resolve_scenes(apply_overrides(PickPlaceConfig(), args.set))
     dev = jax.devices()[0]
     result = {"device_kind": dev.device_kind, "jax": jax.__version__, "set": args.set, "rows": []}

@@ -72,8 +72,8 @@ def test_training_bench_holds_an_iteration_at_every_batch():
 def test_pickplace_train_bench_variants_change_only_what_they_name():
     """``bench_pickplace_train.config``: each variant's config differs from ``full`` where its
     name says (``short_solver``: the solver's 3 and line search's 4 iterations;
-    ``two_substeps``: a 4 ms physics step) and nowhere else that shapes the physics; an unknown
-    variant is refused by name."""
+    ``two_substeps``: a 4 ms physics step) and nowhere else that shapes the physics; ``+``
+    joins variants; an unknown variant is refused by name, alone or joined."""
     sys.path.insert(0, str(ROOT / "experiments"))
     import bench_pickplace_train as bench
 
@@ -88,8 +88,13 @@ def test_pickplace_train_bench_variants_change_only_what_they_name():
     assert (
         halved.env.timestep == 0.004 and dataclasses.replace(halved.env, timestep=0.0) == full.env
     )
+    joined = bench.config(8, "no_physics+bf16_networks")
+    assert not joined.physics and joined.meta.network_dtype == "bfloat16"
+    assert joined.env == full.env and joined.train == full.train
     with pytest.raises(SystemExit, match="unknown variant 'fast'"):
         bench.config(8, "fast")
+    with pytest.raises(SystemExit, match="unknown variant 'fast'"):
+        bench.config(8, "no_physics+fast")
 
 
 def test_physics_bench_variants_step_mjx_jax_unless_they_name_warp():
