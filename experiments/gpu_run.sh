@@ -9,7 +9,7 @@
 # first carries [.whl, .warp/part-aa, .warp/SHA256SUMS] and runs any part without Warp, the
 # second carries [.warp/part-ab] and runs the Warp parts. A Warp call writes Warp's compiled
 # kernels as $OUT/warp_kernels.tar.xz (when under 16 MB): copied to .warp/ and carried with
-# part-ab, it spares the next machine the first kernel build (~150 s on an H200).
+# part-ab (6.4 MiB fits beside it), it spares the next machine the first kernel build (~150 s).
 # Once warp-lang is unpacked the training parts step MJX-Warp (env.impl=auto, the GPU default;
 # gpu.txt says whether it is): PP_SET / TRAINBENCH_ARGS / PPTRAIN_ARGS="--set env.impl=jax" for
 # MJX-JAX. The bench_physics parts name their backend per --variant (MJX-JAX unless impl=warp).

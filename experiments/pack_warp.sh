@@ -17,10 +17,13 @@ mkdir "$tmp/site" && (cd "$tmp/site" && python3 -m zipfile -e "$tmp"/warp_lang-*
 rm -rf "$tmp/site/warp/examples" "$tmp/site/warp/tests"
 [ "${WARP_CPU:-0}" = 1 ] || rm -f "$tmp/site/warp/bin/warp-clang.so"
 rm -rf .warp && mkdir .warp
-# Two parts: the first fits one call beside .whl/ (37 MiB) and the working tree (3.6 MiB), the
-# second (55.7 MiB) the next beside the tree: each call's 64 MiB holds the tree and its carry.
+# Two parts: the first (22.5 MiB) fits one call beside .whl/ (37.1 MiB) and the working tree
+# (4.0 MiB), the second (53.2 MiB) the next beside the tree and a Warp kernel cache of an earlier
+# machine (.warp/warp_kernels.tar.xz, 6.4 MiB): each call's 64 MiB holds the tree and its carry
+# (experiments/carry_check.sh says by how much).
 tar -C "$tmp/site" -cf - . | xz -T0 -9 > "$tmp/warp.tar.xz"
-head -c 20M "$tmp/warp.tar.xz" > .warp/part-aa && tail -c +$((20 * 1048576 + 1)) "$tmp/warp.tar.xz" > .warp/part-ab
+first=$((45 * 524288))  # 22.5 MiB
+head -c $first "$tmp/warp.tar.xz" > .warp/part-aa && tail -c +$((first + 1)) "$tmp/warp.tar.xz" > .warp/part-ab
 (cd .warp && sha256sum part-* > SHA256SUMS)
 rm -rf "$tmp"
 ls -l .warp
