@@ -173,8 +173,9 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"error: {err}")
     if not experiment.evaluate:
         sys.exit(
-            f"error: eval restores pick-and-place runs; a {experiment.name} run's final greedy "
-            f"evaluation is in its summary.json (deterministic episodes: a re-run repeats it)"
+            f"error: eval restores pick-and-place runs; the final greedy evaluation of "
+            f"{experiment.name} run {args.run} is in its summary.json (deterministic episodes: "
+            f"a re-run repeats it)"
         )
     run_cfg = _on_backend(args.run, run_cfg, args.impl)
     if args.episodes < 1:
