@@ -80,3 +80,20 @@ def test_a_run_directory_records_the_resolved_backend(tmp_path):
         assert json.loads((out / "config.json").read_text())["env"]["impl"] == "jax"
     finally:
         rundir.RunLock.release_held(out)
+
+
+def test_eval_of_a_run_it_cannot_restore_names_the_run_and_where_its_result_is(tmp_path):
+    """``hdmpjax eval`` of an ``improve`` run (no checkpoint restore for that experiment) exits
+    with a line naming the experiment, the run and its summary.json, before any backend check."""
+    from hdmpjax import cli
+    from hdmpjax.training import rundir, runner
+    from hdmpjax.training.reach import ReachConfig
+
+    out = tmp_path / "run"
+    runner.prepare_run_dir(ReachConfig(), out, False, {"experiment": "improve", "overrides": []})
+    rundir.RunLock.release_held(out)
+    with pytest.raises(SystemExit) as err:
+        cli.main(["eval", str(out)])
+    message = str(err.value.code)
+    assert message.startswith("error: eval restores pick-and-place runs")
+    assert f"improve run {out} is in its summary.json" in message
