@@ -23,7 +23,6 @@ throughput levers. Usage: ``python experiments/bench_physics.py --out runs/bench
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import platform
@@ -38,10 +37,10 @@ from bench_profile import batched, profile_stages
 from benchmark import timed  # experiments/benchmark.py: compile apart, best of repeats
 from mujoco import mjx
 from mujoco import rollout as mj_rollout
+from physics_variants import buffer_sizes, make_variant
 
 from hdmpjax.demo import ur3_demos
 from hdmpjax.envs import UR3PickPlace
-from hdmpjax.envs.scene_config import SceneConfig, for_batch
 
 
 def bench_physics(env: UR3PickPlace, d0: mjx.Data, batch: int, nstep: int, repeats: int) -> dict:
@@ -131,58 +130,6 @@ def check_playback(env: UR3PickPlace) -> dict:
             "open_gripper_object_final": m["object_pos"][-1, 1].tolist(),
             "open_gripper_placed": float(m["on_shelf"][-1, 1]),
             "nonfinite": float(m["nonfinite"].max())}  # fmt: skip
-
-
-DISABLE = {"contact": mujoco.mjtDisableBit.mjDSBL_CONTACT,
-           "constraint": mujoco.mjtDisableBit.mjDSBL_CONSTRAINT}  # fmt: skip
-
-
-def parse_variant(text: str) -> tuple[dict, str, int]:
-    """``"max_contact_points=16,precision=default,disable=contact"`` -> (SceneConfig keys,
-    matmul precision, MuJoCo disable flags: ``contact`` drops collision and contact rows,
-    ``constraint`` every constraint, for the ablation rows of the profile)."""
-    fields = {f.name: f.type for f in dataclasses.fields(SceneConfig)}
-    keys, precision, disable = {"impl": "jax"}, "highest", 0  # MJX-JAX unless impl= says
-    for item in filter(None, text.split(",")):
-        name, _, value = item.partition("=")
-        if name == "precision":
-            precision = value
-        elif name == "disable" and value in DISABLE:
-            disable |= int(DISABLE[value])
-        elif name in fields and fields[name] in ("int", int):
-            keys[name] = int(value)
-        elif name in fields and fields[name] in ("float", float):
-            keys[name] = float(value)
-        elif name == "impl":
-            keys[name] = value
-        else:
-            numbers = [k for k, t in fields.items() if t in ("int", int, "float", float)]
-            raise SystemExit(
-                f"variant key {name!r} is not a number SceneConfig key ({numbers}), impl,"
-                f" precision or disable={'|'.join(DISABLE)}"
-            )
-    return keys, precision, disable
-
-
-def make_variant(text: str, batch: int = 1) -> tuple[UR3PickPlace, dict, str]:
-    """The env of a ``--variant`` (its disable flags applied) for up to ``batch`` episodes at
-    once, its SceneConfig keys and its matmul precision."""
-    keys, precision, disable = parse_variant(text)
-    env = UR3PickPlace(for_batch(SceneConfig(**keys), batch))
-    if disable:  # an ablation: the same model without its contacts / constraints
-        env.mj_model.opt.disableflags |= disable
-        env.mjx_model = mjx.put_model(env.mj_model, impl=env.config.impl)
-    return env, keys, precision
-
-
-def buffer_sizes(env: UR3PickPlace, d0: mjx.Data) -> dict:
-    """Contact slots and constraint rows per episode that a step carries: MJX-JAX's from its
-    data's shapes, MJX-Warp's fixed buffers from the env's config."""
-    if env.config.impl == "warp":
-        c = env.config
-        return {"ncon_slots": c.warp_nconmax, "nefc": c.warp_njmax, "warp_worlds": c.warp_worlds}
-    return {"ncon_slots": int(d0._impl.contact.dist.shape[-1]),
-            "nefc": int(d0._impl.efc_J.shape[-2])}  # fmt: skip
 
 
 def bench_c(env: UR3PickPlace, batch: int, nstep: int, threads: int, repeats: int) -> dict:

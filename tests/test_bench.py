@@ -98,19 +98,19 @@ def test_pickplace_train_bench_variants_change_only_what_they_name():
 
 
 def test_physics_bench_variants_step_mjx_jax_unless_they_name_warp():
-    """``bench_physics.parse_variant``: a variant's backend is MJX-JAX, not the device's
+    """``physics_variants.parse_variant`` (``bench_physics.py``'s ``--variant``): a variant's backend is MJX-JAX, not the device's
     ``auto`` choice, so that its rows beside an ``impl=warp`` one compare the two backends."""
     sys.path.insert(0, str(ROOT / "experiments"))
-    import bench_physics
+    import physics_variants
 
-    keys, precision, disable = bench_physics.parse_variant("max_contact_points=16")
+    keys, precision, disable = physics_variants.parse_variant("max_contact_points=16")
     assert keys == {"impl": "jax", "max_contact_points": 16} and precision == "highest"
-    assert bench_physics.parse_variant("impl=warp,timestep=0.004")[0] == {
+    assert physics_variants.parse_variant("impl=warp,timestep=0.004")[0] == {
         "impl": "warp",
         "timestep": 0.004,
     }
     with pytest.raises(SystemExit, match="variant key 'fast' is not"):
-        bench_physics.parse_variant("fast=1")
+        physics_variants.parse_variant("fast=1")
 
 
 def test_training_bench_loop_steps_the_trainers_agent():
