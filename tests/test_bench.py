@@ -98,8 +98,9 @@ def test_pickplace_train_bench_variants_change_only_what_they_name():
 
 
 def test_physics_bench_variants_step_mjx_jax_unless_they_name_warp():
-    """``physics_variants.parse_variant`` (``bench_physics.py``'s ``--variant``): a variant's backend is MJX-JAX, not the device's
-    ``auto`` choice, so that its rows beside an ``impl=warp`` one compare the two backends."""
+    """``physics_variants.parse_variant`` (``bench_physics.py``'s ``--variant``): a variant's
+    backend is MJX-JAX, not the device's ``auto`` choice, so that its rows beside an
+    ``impl=warp`` one compare the two backends."""
     sys.path.insert(0, str(ROOT / "experiments"))
     import physics_variants
 
