@@ -69,8 +69,15 @@ class Experiment:
         return resolve(self.config)(**dict(self.config_kwargs))
 
     def check_config(self, cfg) -> None:
+        """The experiment's own check, and that its episodes divide among ``train.devices``
+        (ConfigError naming them), before anything is written."""
         if self.check:
             resolve(self.check)(cfg)
+        train = getattr(cfg, "train", None)
+        if train is not None:
+            from hdmpjax.training.devices import episode_mesh
+
+            episode_mesh(train.devices, train.num_envs)
 
     def run(self, cfg, out, resume: bool = False, demo=None) -> dict:
         return resolve(self.runner)(cfg, out, resume=resume, demo=demo)

@@ -74,8 +74,8 @@ def main(argv: list[str] | None = None) -> None:
                 cfg, demo = runs.user_demo(experiment, cfg, args.demo, args.gripper_column)
                 record["demo"] = runs.demo_record(args.demo, args.gripper_column)
             out = args.out or Path("runs") / f"{experiment.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-            resume, added = False, []
-        experiment.check_config(cfg)
+            resume, added, extended = False, [], None
+        experiment.check_config(cfg if extended is None else extended)
         if (note := backend_note(cfg, on_cpu())) is not None:
             print(note, flush=True)
         runner.prepare_run_dir(cfg, out, resume, record, added)  # the gate: nothing written before
@@ -115,10 +115,11 @@ def main(argv: list[str] | None = None) -> None:
         rundir.RunLock.release_held(out)
 
 
-SAFE_ON_RESUME = ("train.iterations", "train.time_limit_s")
-"""Keys ``--resume RUN --set`` may change: the budget. More iterations extend a run (its
-exploration noise then anneals over the new ``train.iterations``, so the result is not that of a
-run started with the longer budget); fewer than it has trained are refused."""
+SAFE_ON_RESUME = ("train.iterations", "train.time_limit_s", "train.devices")
+"""Keys ``--resume RUN --set`` may change: the budget, and the devices the episodes are spread
+over (the carry is replicated, so a run saved on N devices resumes on M). More iterations extend
+a run (its exploration noise then anneals over the new ``train.iterations``, so the result is
+not that of a run started with the longer budget); fewer than it has trained are refused."""
 
 
 def _extension(run: Path, cfg, extra: list[str]):

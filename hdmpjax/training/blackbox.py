@@ -40,7 +40,7 @@ from hdmpjax.overrides import ConfigError
 from hdmpjax.rl import rbf_options
 from hdmpjax.rl.blackbox import make_optimizer
 from hdmpjax.tasks.ur3_plant import UR3PosePlant
-from hdmpjax.training import rundir
+from hdmpjax.training import devices, rundir
 from hdmpjax.training.blackbox_config import PickPlaceBlackBoxConfig
 from hdmpjax.training.logging import CSVLog
 from hdmpjax.training.pickplace_config import demonstration, env_config
@@ -102,6 +102,9 @@ def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray) -> BlackBoxRun
         theta = opts.theta0 + opts.scale * z
         return rbf_options.episode(opts, theta, x0, key, reward_fn, plant)
 
+    mesh = devices.episode_mesh(cfg.train.devices, n)  # the candidates over the devices
+    run_lanes = devices.lanes(lambda _, z, keys: jax.vmap(rollout)(z, keys), mesh)
+
     def init_one(key: Array):
         key, key_opt = jax.random.split(key)
         state = SearchState(opt=opt.init(key_opt), key=key, iteration=jnp.zeros((), jnp.int32))
@@ -110,13 +113,11 @@ def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray) -> BlackBoxRun
     def iteration(st: SearchState, _):
         key, key_ask, key_roll, key_eval = jax.random.split(st.key, 4)
         z, opt_state = opt.ask(key_ask, st.opt)
-        lanes = jnp.concatenate([z, opt.mean(opt_state)[None]])
-        keys = jnp.concatenate([jax.random.split(key_roll, n), key_eval[None]])
-        both = jax.vmap(rollout)(lanes, keys)
-        returns = jnp.sum(both.extrinsic, axis=-1)
+        batch, greedy = run_lanes(
+            None, (z, jax.random.split(key_roll, n)), (opt.mean(opt_state), key_eval)
+        )
+        returns = jnp.concatenate([batch.extrinsic.sum(-1), greedy.extrinsic.sum(-1)[None]])
         opt_state = opt.tell(z, returns[:-1], opt_state)
-        batch = jax.tree_util.tree_map(lambda x: x[:-1], both)
-        greedy = jax.tree_util.tree_map(lambda x: x[-1], both)
         finite = jnp.isfinite(returns[:-1]) & jnp.all(
             jnp.isfinite(batch.positions.reshape(n, -1)), axis=1
         )
@@ -135,8 +136,12 @@ def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray) -> BlackBoxRun
 
     per_chunk = cfg.train.chunk_iterations
     init = jax.jit(jax.vmap(init_one))
+    whole = devices.replicated(mesh)
+    on_mesh = {} if mesh is None else {"in_shardings": whole, "out_shardings": whole}
     chunk = jax.jit(
-        jax.vmap(lambda s: jax.lax.scan(iteration, s, length=per_chunk)), donate_argnums=0
+        jax.vmap(lambda s: jax.lax.scan(iteration, s, length=per_chunk)),
+        donate_argnums=0,
+        **on_mesh,
     )
     evaluate = jax.jit(jax.vmap(jax.vmap(rollout, in_axes=(None, 0))))
     return BlackBoxRun(opts, opt, init, chunk, evaluate, metrics_fn)

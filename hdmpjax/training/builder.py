@@ -23,6 +23,7 @@ from hdmpjax.rl.hierarchy_config import meta_actor_input, option_prior_scale
 from hdmpjax.rl.networks import Actor, make_critic, network_dtype
 from hdmpjax.rl.pretrain import option_targets
 from hdmpjax.rl.regression import fit_actors
+from hdmpjax.training import devices
 from hdmpjax.training.hrl_config import HRLConfig, check_buffer, pretrain_settings
 from hdmpjax.training.train import make_trainer
 
@@ -145,13 +146,16 @@ def make_run(
     if goals.shape[0] != cfg.seeds:
         raise ValueError(f"goals has {goals.shape[0]} rows for {cfg.seeds} seeds")
     x0 = jnp.asarray(demo[0], jnp.float32)
+    mesh = devices.episode_mesh(cfg.train.devices, cfg.train.num_envs)
+    whole = devices.replicated(mesh)
+    on_mesh = {} if mesh is None else {"in_shardings": whole, "out_shardings": whole}
 
     def trainer_for(goal: Array):
         reward = trainer_reward(cfg, goal) if reward_fn is None else reward_fn
         metrics = metrics_fn
         if metrics is None:
             metrics = lambda episode: cfg.task.distances(episode.positions, goal)  # noqa: E731
-        return reward, metrics, make_trainer(agent, reward, metrics, x0, cfg.train)
+        return reward, metrics, make_trainer(agent, reward, metrics, x0, cfg.train, mesh)
 
     def init_one(key: Array, goal: Array, actors=None):
         _, metrics, trainer = trainer_for(goal)
@@ -172,6 +176,7 @@ def make_run(
     chunk = jax.jit(
         lambda states: jax.vmap(lambda s, g: trainer_for(g)[2].chunk(s))(states, goals),
         donate_argnums=0,
+        **on_mesh,  # the carry replicated on the mesh's devices, the episodes spread over them
     )
 
     def greedy(state, key, goal):

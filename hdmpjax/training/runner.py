@@ -15,7 +15,7 @@ from hdmpjax.demo.generators import viapoint_line
 from hdmpjax.envs.scene_config import resolve_scenes
 from hdmpjax.geometry import path_length
 from hdmpjax.overrides import to_dict
-from hdmpjax.training import checkpoint, rundir
+from hdmpjax.training import checkpoint, devices, rundir
 from hdmpjax.training.builder import make_run
 from hdmpjax.training.logging import CSVLog, Progress
 from hdmpjax.training.signals import Stop
@@ -130,6 +130,9 @@ def _pretrain_and_train(cfg, out, name, init, chunk, log, resume, shown, stop, s
         chunk, compile_s = precompiling.result()
         print(f"[{name}] training chunk compiled in {compile_s:.0f} s, beside pre-training",
               flush=True)  # fmt: skip
+    if devices.chunk_devices(chunk) > 1:
+        spread = devices.chunk_devices(chunk)
+        print(f"[{name}] each iteration's episodes spread over {spread} devices", flush=True)
     last_chunk_s, unsaved = 0.0, None
     per_chunk, every = cfg.train.chunk_iterations, cfg.train.checkpoint_every
     with checkpoint.Checkpoints(directory, keep=cfg.train.keep_checkpoints) as saved:

@@ -28,6 +28,7 @@ from jax import Array
 from hdmpjax.rl import replay
 from hdmpjax.rl.hierarchical import AgentState, Episode, HierarchicalAgent
 from hdmpjax.rl.networks import init_critic
+from hdmpjax.training import devices
 from hdmpjax.training.train_config import TrainConfig
 
 
@@ -82,9 +83,12 @@ class Trainer(NamedTuple):
     chunk: callable
 
 
-def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg: TrainConfig):
+def make_trainer(
+    agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg: TrainConfig, mesh=None
+):
     """Pure ``init(key, sub_actor, meta_actor) -> (TrainState, pre-trained greedy Episode)`` and
-    ``chunk(ts) -> (ts, metrics)``.
+    ``chunk(ts) -> (ts, metrics)``; with a ``mesh`` (``devices.episode_mesh``) the episodes of
+    an iteration are spread over its devices.
 
     ``reward_fn(t, x, xd, info) -> {term: value}`` (see ``HierarchicalAgent``);
     ``metrics_fn(episode) -> {name: scalar}`` is logged for the greedy episode and, as
@@ -122,16 +126,17 @@ def make_trainer(agent: HierarchicalAgent, reward_fn, metrics_fn, x0: Array, cfg
             feeds = feeds & (option >= jnp.asarray(first)[moved])
         return jnp.concatenate([goal_scales, forcing_scale[:, None]], axis=1), feeds
 
+    run_lanes = devices.lanes(lambda s, k, e: agent.episodes(s, reward_fn, x0, k, e), mesh)
+
     def rollouts(state: AgentState, key: Array, explore: Array | float, key_greedy: Array):
         """``num_envs`` exploring episodes and one greedy one (noise scale 0), all in one vmapped
-        scan: the greedy episode adds a lane to the batch, not a second sequential pass. Also
-        returns the exploring episodes' meta-buffer mask, (num_envs, K) (``exploration``)."""
-        keys = jnp.concatenate([jax.random.split(key, cfg.num_envs), key_greedy[None]])
+        scan: the greedy episode adds a lane to the batch, not a second sequential pass; with a
+        ``mesh`` each device runs its share of the lanes (``devices.lanes``). Also returns the
+        exploring episodes' meta-buffer mask, (num_envs, K) (``exploration``)."""
         scales, meta_mask = exploration(explore)
-        scales = jnp.concatenate([scales, jnp.zeros_like(scales[:1])])
-        both = agent.episodes(state, reward_fn, x0, keys, scales)
-        batch = jax.tree_util.tree_map(lambda x: x[:-1], both)
-        return batch, jax.tree_util.tree_map(lambda x: x[-1], both), meta_mask
+        batch = (jax.random.split(key, cfg.num_envs), scales)
+        episodes, greedy = run_lanes(state, batch, (key_greedy, jnp.zeros_like(scales[0])))
+        return episodes, greedy, meta_mask
 
     def flat(tree):
         return jax.tree_util.tree_map(lambda x: x.reshape(-1, *x.shape[2:]), tree)

@@ -47,13 +47,17 @@ class TrainConfig:
     many iterations ran."""
     final_noise: float = 0.25
     """Exploration noise at the last iteration, as a fraction of the first (linear decay)."""
+    devices: int = added_key(0, since="2026-12-24")
+    """Local devices the episodes of an iteration are spread over (0: all; 1: one). Each runs
+    ``num_envs / devices`` of them, which must divide; the rest of the chunk is replicated, so
+    the run is the one-device run (``training.devices``) and a resume may change it."""
 
     def __post_init__(self):
         positive = ("num_envs", "iterations", "iterations_per_chunk", "sub_buffer", "meta_buffer")
         for name in (*positive, "keep_checkpoints", "checkpoint_every"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"train.{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("sub_updates", "meta_updates", "actor_delay", "time_limit_s"):
+        for name in ("sub_updates", "meta_updates", "actor_delay", "time_limit_s", "devices"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"train.{name} must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.final_noise <= 1.0:
