@@ -25,6 +25,9 @@ not change the cost of an iteration (every array has a fixed shape).
 
 ``python experiments/bench_pickplace_train.py --out runs/bench_pp.json --batches 1280 4096``;
 ``--set KEY=VALUE`` changes the experiment's config first (``--set env.impl=warp``: MJX-Warp).
+``--devices 1 2 4`` times each row on that many local devices (``train.devices``: the episodes
+spread over them, the rest replicated), the batches per iteration in all (strong scaling), or
+per device with ``--per-device`` (weak scaling); a row's ``devices`` says which.
 """
 
 from __future__ import annotations
@@ -101,11 +104,16 @@ def peak_memory_bytes() -> int | None:
 
 
 def bench_iteration(
-    num_envs: int, variant: str, repeats: int = 2, base: PickPlaceConfig | None = None
+    num_envs: int,
+    variant: str,
+    repeats: int = 2,
+    base: PickPlaceConfig | None = None,
+    devices: int = 1,
 ) -> dict:
     """One row: compile, seconds per iteration and the rates for ``num_envs`` under ``variant``
-    (of ``base``, the defaults if None)."""
+    (of ``base``, the defaults if None), its episodes spread over ``devices``."""
     cfg = config(num_envs, variant, base)
+    cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, devices=devices))
     precision = jax.config.jax_default_matmul_precision  # the process's (None: XLA's default)
     if "default_precision" in parts(variant):
         precision = "default"
@@ -122,6 +130,7 @@ def bench_iteration(
         "variant": variant,
         "impl": cfg.env.impl,
         "num_envs": num_envs,
+        "devices": devices,
         "episode_steps": steps,
         "compile_s": first - best,
         "iteration_s": best,
@@ -144,17 +153,23 @@ def main() -> None:
     p.add_argument("--variants", nargs="+", default=["full"], help=f"of {VARIANTS}, '+' joins")
     p.add_argument("--repeats", type=int, default=2)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--devices", type=int, nargs="+", default=[1], help="local device counts")
+    p.add_argument("--per-device", action="store_true", help="--batches per device")
     args = p.parse_args()
+    if max(args.devices) > jax.local_device_count():
+        raise SystemExit(f"--devices {max(args.devices)}: {jax.local_device_count()} here")
     for variant in args.variants:
         parts(variant)  # every name checked before the first row compiles
     base = resolve_scenes(apply_overrides(PickPlaceConfig(), args.set))
     dev = jax.devices()[0]
     result = {"device_kind": dev.device_kind, "jax": jax.__version__, "set": args.set, "rows": []}
-    for b in args.batches:
-        for variant in args.variants:
-            result["rows"].append(bench_iteration(b, variant, args.repeats, base))
-            with open(args.out, "w") as f:
-                json.dump(result, f, indent=1)
+    for n in args.devices:
+        for b in args.batches:
+            total = b * n if args.per_device else b
+            for variant in args.variants:
+                result["rows"].append(bench_iteration(total, variant, args.repeats, base, n))
+                with open(args.out, "w") as f:
+                    json.dump(result, f, indent=1)
 
 
 if __name__ == "__main__":
