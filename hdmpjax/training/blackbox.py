@@ -136,12 +136,10 @@ def make_blackbox(cfg: PickPlaceBlackBoxConfig, demo: np.ndarray) -> BlackBoxRun
 
     per_chunk = cfg.train.chunk_iterations
     init = jax.jit(jax.vmap(init_one))
-    whole = devices.replicated(mesh)
-    on_mesh = {} if mesh is None else {"in_shardings": whole, "out_shardings": whole}
     chunk = jax.jit(
         jax.vmap(lambda s: jax.lax.scan(iteration, s, length=per_chunk)),
         donate_argnums=0,
-        **on_mesh,
+        **devices.jit_on_mesh(mesh),
     )
     evaluate = jax.jit(jax.vmap(jax.vmap(rollout, in_axes=(None, 0))))
     return BlackBoxRun(opts, opt, init, chunk, evaluate, metrics_fn)

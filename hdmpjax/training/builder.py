@@ -147,8 +147,6 @@ def make_run(
         raise ValueError(f"goals has {goals.shape[0]} rows for {cfg.seeds} seeds")
     x0 = jnp.asarray(demo[0], jnp.float32)
     mesh = devices.episode_mesh(cfg.train.devices, cfg.train.num_envs)
-    whole = devices.replicated(mesh)
-    on_mesh = {} if mesh is None else {"in_shardings": whole, "out_shardings": whole}
 
     def trainer_for(goal: Array):
         reward = trainer_reward(cfg, goal) if reward_fn is None else reward_fn
@@ -176,7 +174,7 @@ def make_run(
     chunk = jax.jit(
         lambda states: jax.vmap(lambda s, g: trainer_for(g)[2].chunk(s))(states, goals),
         donate_argnums=0,
-        **on_mesh,  # the carry replicated on the mesh's devices, the episodes spread over them
+        **devices.jit_on_mesh(mesh),  # the carry on every device, the episodes spread
     )
 
     def greedy(state, key, goal):

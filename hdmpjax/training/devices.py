@@ -48,9 +48,13 @@ def episode_mesh(devices: int, num_envs: int) -> Mesh | None:
     return Mesh(np.asarray(local[:count]), (AXIS,))
 
 
-def replicated(mesh: Mesh | None):
-    """The sharding that puts a whole array on every device of ``mesh`` (None: no mesh)."""
-    return None if mesh is None else NamedSharding(mesh, PartitionSpec())
+def jit_on_mesh(mesh: Mesh | None) -> dict:
+    """``jax.jit``'s keyword arguments that put a chunk's carry, in and out, whole on every
+    device of ``mesh`` (none without a mesh: the default placement)."""
+    if mesh is None:
+        return {}
+    whole = NamedSharding(mesh, PartitionSpec())
+    return {"in_shardings": whole, "out_shardings": whole}
 
 
 def lanes(episodes: Callable, mesh: Mesh | None) -> Callable:
