@@ -137,3 +137,31 @@ def test_devices_on_this_process():
         devices.episode_mesh(2, 4)
     with pytest.raises(ConfigError, match="train.devices must be >= 0"):
         apply_overrides(ViaPointConfig(), ["train.devices=-1"])
+
+
+def test_the_cli_trains_on_four_devices_resumes_on_two_and_refuses_an_uneven_batch(tmp_path):
+    env = {**os.environ, "JAX_PLATFORMS": "cpu",
+           "XLA_FLAGS": "--xla_force_host_platform_device_count=4"}  # fmt: skip
+    sets = [a for s in SETS if not s.startswith("train.iterations=") for a in ("--set", s)]
+
+    def train(*args):
+        command = [sys.executable, "-m", "hdmpjax", "train", *args]
+        return subprocess.run(
+            command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600, check=False
+        )
+
+    run = tmp_path / "run"
+    first = train("viapoint", "--out", str(run), *sets, "--set", "train.iterations=1")
+    assert first.returncode == 0, first.stderr[-2000:]
+    assert "[hrl] each iteration's episodes spread over 4 devices" in first.stdout
+    assert (run / "summary.json").exists()  # the evaluation after training, on one device
+    more = ("--set", "train.iterations=2", "--set", "train.devices=2")
+    resumed = train("--resume", str(run), *more)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert "[flat] each iteration's episodes spread over 2 devices" in resumed.stdout
+    rows = (run / "metrics.csv").read_text().splitlines()
+    assert sorted({r.split(",")[0] for r in rows[1:]}) == ["0", "1"]  # both iterations logged
+    uneven = train("viapoint", "--out", str(tmp_path / "uneven"), "--set", "train.num_envs=6")
+    assert uneven.returncode == 1
+    assert "error: train.num_envs=6 does not divide among 4 devices" in uneven.stderr
+    assert not (tmp_path / "uneven").exists()  # refused before the run directory is written

@@ -89,6 +89,13 @@ def chunk_devices(compiled) -> int:
     return len(shardings[0].device_set) if shardings else 1
 
 
+def on_one_device(tree):
+    """``tree`` on the first local device: a replicated carry becomes the one-device carry that
+    the evaluations, compiled ahead of time beside training, were compiled for (no transfer
+    between devices: each holds the whole array)."""
+    return jax.device_put(tree, jax.local_devices()[0])
+
+
 def _first(pair):
     head, extra = pair
     return head, jax.tree_util.tree_map(lambda x: x[0], extra)

@@ -160,7 +160,8 @@ def _pretrain_and_train(cfg, out, name, init, chunk, log, resume, shown, stop, s
             stop.check(name, done, directory)
         if unsaved is not None:  # the run ended (its iterations or its budget) between saves
             saved.save(unsaved[0], states, unsaved[1])
-    return states, pre_losses, pre_positions
+    # the evaluation that follows runs on one device, as its programs were compiled for
+    return devices.on_one_device(states), pre_losses, pre_positions
 
 
 class Background:
