@@ -81,6 +81,8 @@ for bad in (["train.num_envs=6", "train.devices=4"], ["train.devices=8"]):
         out.setdefault("errors", []).append(None)
     except ConfigError as err:
         out.setdefault("errors", []).append(str(err))
+from hdmpjax.training.devices import episode_mesh
+out["auto"] = {str(n): (m := episode_mesh(0, n)) and m.size or 1 for n in (8, 6, 5, 2)}
 print("RESULT " + json.dumps(out))
 """
 
@@ -130,6 +132,10 @@ def test_a_batch_that_does_not_divide_or_too_many_devices_is_refused(four_device
     assert too_many and "train.devices=8, but this process sees 4 device(s)" in too_many
 
 
+def test_the_default_takes_the_most_devices_that_divide_the_batch(four_devices):
+    assert four_devices["auto"] == {"8": 4, "6": 3, "5": 1, "2": 2}
+
+
 def test_devices_on_this_process():
     assert devices.episode_mesh(0, 5) is None  # one CPU device here: no mesh, no shard_map
     assert devices.episode_mesh(1, 5) is None
@@ -161,7 +167,8 @@ def test_the_cli_trains_on_four_devices_resumes_on_two_and_refuses_an_uneven_bat
     assert "[flat] each iteration's episodes spread over 2 devices" in resumed.stdout
     rows = (run / "metrics.csv").read_text().splitlines()
     assert sorted({r.split(",")[0] for r in rows[1:]}) == ["0", "1"]  # both iterations logged
-    uneven = train("viapoint", "--out", str(tmp_path / "uneven"), "--set", "train.num_envs=6")
+    uneven = ("--set", "train.num_envs=6", "--set", "train.devices=4")
+    uneven = train("viapoint", "--out", str(tmp_path / "uneven"), *uneven)
     assert uneven.returncode == 1
     assert "error: train.num_envs=6 does not divide among 4 devices" in uneven.stderr
     assert not (tmp_path / "uneven").exists()  # refused before the run directory is written

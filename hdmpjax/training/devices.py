@@ -26,12 +26,15 @@ AXIS = "episodes"
 
 
 def episode_mesh(devices: int, num_envs: int) -> Mesh | None:
-    """The mesh of ``train.devices`` local devices (0: all of them) for ``num_envs`` exploring
-    episodes per iteration, or None for one device (the chunk then has no ``shard_map``).
-    ConfigError when more devices are asked for than there are, or when ``num_envs`` does not
-    divide among them."""
+    """The mesh of ``train.devices`` local devices for ``num_envs`` exploring episodes per
+    iteration, or None for one device (the chunk then has no ``shard_map``). ``devices=0``
+    takes the most local devices among which ``num_envs`` divides (all of them, for a batch of
+    a power of two on 2, 4 or 8 GPUs). ConfigError when more devices are asked for than there
+    are, or when ``num_envs`` does not divide among those asked for."""
     local = jax.local_devices()
-    count = len(local) if devices == 0 else devices
+    count = devices
+    if devices == 0:
+        count = max(n for n in range(1, len(local) + 1) if num_envs % n == 0)
     if count > len(local):
         kinds = sorted({d.device_kind for d in local})
         raise ConfigError(
@@ -43,7 +46,7 @@ def episode_mesh(devices: int, num_envs: int) -> Mesh | None:
     if num_envs % count:
         raise ConfigError(
             f"train.num_envs={num_envs} does not divide among {count} devices "
-            f"(train.devices={devices}): use a multiple of {count}, or set train.devices"
+            f"(train.devices={devices}): use a multiple of {count}, or fewer devices"
         )
     return Mesh(np.asarray(local[:count]), (AXIS,))
 

@@ -48,9 +48,10 @@ class TrainConfig:
     final_noise: float = 0.25
     """Exploration noise at the last iteration, as a fraction of the first (linear decay)."""
     devices: int = added_key(0, since="2026-12-24")
-    """Local devices the episodes of an iteration are spread over (0: all; 1: one). Each runs
-    ``num_envs / devices`` of them, which must divide; the rest of the chunk is replicated, so
-    the run is the one-device run (``training.devices``) and a resume may change it."""
+    """Local devices the episodes of an iteration are spread over (0: as many as divide
+    ``num_envs``, all for a power-of-two batch; 1: one). Each runs ``num_envs / devices`` of
+    them; the rest of the chunk is replicated, so the run is the one-device run
+    (``training.devices``) and a resume may change it."""
 
     def __post_init__(self):
         positive = ("num_envs", "iterations", "iterations_per_chunk", "sub_buffer", "meta_buffer")
