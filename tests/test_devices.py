@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hdmpjax.overrides import ConfigError, apply_overrides
@@ -66,8 +67,8 @@ out["results"] = results
 from hdmpjax.training.blackbox import make_blackbox
 from hdmpjax.training.blackbox_config import PickPlaceBlackBoxConfig
 from hdmpjax.training.pickplace_config import demonstration
-search = ["physics=False", "blackbox.num_basis=4", "seeds=2", "train.num_envs=4",
-          "train.iterations=1", "train.iterations_per_chunk=1"]
+search = ["physics=False", "blackbox.method=cmaes", "blackbox.num_basis=4", "seeds=2",
+          "train.num_envs=4", "train.iterations=1", "train.iterations_per_chunk=1"]
 for n in (1, 4):  # CMA-ES's candidates over the devices
     cfg = apply_overrides(PickPlaceBlackBoxConfig(), search + [f"train.devices={n}"])
     bb = make_blackbox(cfg, demonstration(cfg))
@@ -99,8 +100,6 @@ def four_devices():
 
 
 def close(a, b, rtol=1e-4, atol=1e-5):
-    import numpy as np
-
     assert len(a) == len(b)
     for x, y in zip(a, b, strict=True):
         np.testing.assert_allclose(x, y, rtol=rtol, atol=atol)
