@@ -7,8 +7,8 @@ split: ``shard_map`` over a 1-D mesh (axis ``episodes``) gives each device its
 (buffers, updates, the kept policy) is one replicated program, as on one device. A run on N
 devices is then the one-device run, lane for lane: the same keys, episodes, buffer and updates
 (to float tolerance), so its checkpoints are replicated arrays that resume on any number of
-devices. The cost is the updates done on every device: at the 1.6 % split, an efficiency of
-~0.95 at 4 devices and ~0.9 at 8 with the batch held per device.
+devices. The cost is the updates done on every device: with the 1.6 % split, Amdahl's law caps
+the strong-scaling efficiency near 0.95 at 4 devices and 0.9 at 8 (an estimate, not measured).
 """
 
 from __future__ import annotations
