@@ -130,8 +130,7 @@ def _pretrain_and_train(cfg, out, name, init, chunk, log, resume, shown, stop, s
         chunk, compile_s = precompiling.result()
         print(f"[{name}] training chunk compiled in {compile_s:.0f} s, beside pre-training",
               flush=True)  # fmt: skip
-    if devices.chunk_devices(chunk) > 1:
-        spread = devices.chunk_devices(chunk)
+    if (spread := devices.chunk_devices(chunk)) > 1:
         print(f"[{name}] each iteration's episodes spread over {spread} devices", flush=True)
     last_chunk_s, unsaved = 0.0, None
     per_chunk, every = cfg.train.chunk_iterations, cfg.train.checkpoint_every
